@@ -1,0 +1,71 @@
+"""Benchmarks that print their figures: `python -m ecim_ref bench env|train`.
+
+bench env: policy steps per second of AnymalEnv under constant (zero)
+actions against the raw `Batch.step(nstep=decimation)` rate of the very same
+model (same terrain, same options) with constant controls; their ratio is the
+environment's overhead (observations, rewards, resets) on top of the physics.
+
+bench train: wall time per iteration of each variant at a given budget, split
+into collection and learning, and the ratio to PPO.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import torch
+
+from . import config as C
+from .env import DEFAULT_JOINT_ANGLES, AnymalEnv
+
+
+def bench_env(terrain: str, num_envs: int, nthread: int, steps: int, warmup: int = 20) -> dict:
+    env = AnymalEnv(terrain, num_envs, seed=0, nthread=nthread)
+    env.reset()
+    zeros = torch.zeros(num_envs, 12)
+    for _ in range(warmup):
+        env.step(zeros)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        env.step(zeros)
+    env_rate = steps * num_envs / (time.perf_counter() - t0)
+    # raw: the same model and batch size, constant controls, no Python work
+    raw = AnymalEnv(terrain, num_envs, seed=0, nthread=nthread)
+    raw.reset()
+    raw.ctrl[:] = DEFAULT_JOINT_ANGLES
+    dec = raw.cfg.decimation
+    for _ in range(warmup):
+        raw.batch.step(nstep=dec)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        raw.batch.step(nstep=dec)
+    raw_rate = steps * num_envs / (time.perf_counter() - t0)
+    return dict(terrain=terrain, num_envs=num_envs, nthread=nthread, decimation=dec,
+                env_steps_per_s=env_rate, raw_policy_steps_per_s=raw_rate,
+                raw_physics_steps_per_s=raw_rate * dec, ratio=env_rate / raw_rate)
+
+
+def bench_train(variants, terrain: str, budget: str, iterations: int, nthread: int, torch_threads: int,
+                num_envs: int = 0) -> list[dict]:
+    from .train import Trainer
+    import tempfile
+    rows = []
+    for v in variants:
+        cfg = C.TrainConfig(variant=v, terrain=terrain, budget=budget, num_envs=num_envs,
+                            nthread=nthread, torch_threads=torch_threads)
+        with tempfile.TemporaryDirectory() as d:
+            tr = Trainer(cfg, d)
+            tr.iterate()  # warm-up iteration, not timed
+            t = []
+            for _ in range(iterations):
+                tr.iterate()
+                t.append(tr._timing[-1])
+        rows.append(dict(variant=v, num_envs=tr.budget.num_envs, num_steps=tr.budget.num_steps,
+                         collect_s=float(np.mean([x["collect_s"] for x in t])),
+                         learn_s=float(np.mean([x["learn_s"] for x in t]))))
+        rows[-1]["iteration_s"] = rows[-1]["collect_s"] + rows[-1]["learn_s"]
+    base = next((r["iteration_s"] for r in rows if r["variant"] == "ppo"), None)
+    for r in rows:
+        r["ratio_to_ppo"] = r["iteration_s"] / base if base else float("nan")
+    return rows

@@ -1,0 +1,275 @@
+"""Configuration: every default of ecim_ref lives here.
+
+Paper section: Sec. 4.1 and Table 1 (PPO hyper-parameters, taken from Rudin et
+al. 2021, legged_gym's ANYmal C task). Fields carry a one-line docstring each
+(the string under the field), CleanRL style.
+
+What the paper leaves open and what we chose: see PAPER_NOTES.md. In short,
+Table 1's "discount factor 0.01, GAE discount factor 0.99" is read as gamma =
+0.99, lambda = 0.95 (legged_gym) and an entropy coefficient of 0.01; its
+batch of 98304 = 4096 x 24 is legged_gym's; the paper's text says 2048 robots,
+which the `paper` budget uses (2048 x 24 = 49152 per iteration).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Tuple
+
+
+@dataclass
+class RewardScales:
+    """legged_gym's reward terms for ANYmal C (rough-terrain task); each scale is
+    multiplied by the policy dt (0.02 s) inside the environment."""
+
+    tracking_lin_vel: float = 1.0
+    """exp(-|v_cmd_xy - v_xy|^2 / sigma): linear velocity tracking."""
+    tracking_ang_vel: float = 0.5
+    """exp(-(w_cmd_z - w_z)^2 / sigma): yaw rate tracking."""
+    lin_vel_z: float = -2.0
+    """v_z^2: vertical base velocity."""
+    ang_vel_xy: float = -0.05
+    """w_x^2 + w_y^2: roll and pitch rate."""
+    orientation: float = 0.0
+    """|g_xy|^2 of the projected gravity (0 in the rough-terrain task)."""
+    torques: float = -1e-5
+    """sum tau^2 over the 12 joints."""
+    dof_acc: float = -2.5e-7
+    """sum ((qdot_t - qdot_{t-1}) / dt)^2."""
+    feet_air_time: float = 1.0
+    """sum over feet of (air time - 0.5 s) at touch-down, when |v_cmd_xy| > 0.1."""
+    collision: float = -1.0
+    """number of thigh and shank bodies in contact."""
+    action_rate: float = -0.01
+    """sum (a_{t-1} - a_t)^2."""
+    termination: float = 0.0
+    """1 on a termination that is not a time-out (0 in legged_gym's defaults)."""
+
+
+@dataclass
+class EnvConfig:
+    """The ANYmal C velocity-tracking task (legged_gym's, on MuJoCo)."""
+
+    sim_dt: float = 0.005
+    """physics time step in seconds."""
+    decimation: int = 4
+    """physics steps per policy step (50 Hz policy)."""
+    episode_length_s: float = 20.0
+    """episode length before a time-out, seconds."""
+    action_scale: float = 0.5
+    """joint target = default angle + action_scale * action."""
+    clip_actions: float = 100.0
+    """actions are clipped to +-clip_actions (legged_gym)."""
+    tracking_sigma: float = 0.25
+    """sigma of the exponential tracking rewards."""
+    only_positive_rewards: bool = True
+    """clip the per-step total reward at zero before the termination term (legged_gym)."""
+    feet_air_time_target: float = 0.5
+    """seconds of air time that the feet-air-time term rewards beyond."""
+    command_ranges: Tuple[Tuple[float, float], ...] = ((-1.0, 1.0), (-1.0, 1.0), (-1.0, 1.0), (-3.14159, 3.14159))
+    """uniform ranges of (vx m/s, vy m/s, yaw rate rad/s, heading rad)."""
+    heading_command: bool = True
+    """derive the yaw-rate command from a heading command: clip(0.5 * heading error, -1, 1)."""
+    resampling_time_s: float = 10.0
+    """seconds between command resamplings."""
+    min_command_norm: float = 0.2
+    """|v_cmd_xy| below this is set to zero (legged_gym)."""
+    terminate_tilt_rad: float = 1.0
+    """terminate when the base tilts more than this from upright."""
+    base_contact_force: float = 1.0
+    """terminate when the base touches anything with more than this force, N."""
+    curriculum: bool = True
+    """legged_gym's terrain curriculum over the rows of the terrain grid."""
+    max_init_terrain_level: int = 5
+    """robots start on a random row in [0, max_init_terrain_level]."""
+    num_rows: int = 10
+    """terrain rows (difficulty levels)."""
+    num_cols: int = 4
+    """terrain columns (replicas of the terrain type)."""
+    tile_size: float = 8.0
+    """side of one terrain tile, metres."""
+    randomize: bool = False
+    """legged_gym-style reset randomisation (xy offset, yaw, base velocity, joint angles) and friction; off: one identical initial pose (paper Sec. 4.1)."""
+    friction_range: Tuple[float, float] = (0.5, 1.25)
+    """foot friction range when randomize is on."""
+    add_noise: bool = False
+    """add legged_gym's uniform observation noise."""
+    noise_level: float = 1.0
+    """multiplier of the per-term noise scales."""
+    rewards: RewardScales = field(default_factory=RewardScales)
+    """reward scales."""
+
+
+@dataclass
+class PPOConfig:
+    """PPO as rsl_rl ran it for legged_gym (paper Sec. 2.3, Table 1)."""
+
+    actor_hidden: Tuple[int, ...] = (512, 256, 128)
+    """actor MLP hidden sizes (ELU)."""
+    critic_hidden: Tuple[int, ...] = (512, 256, 128)
+    """critic MLP hidden sizes (ELU)."""
+    init_std: float = 1.0
+    """initial action standard deviation (state-independent)."""
+    gamma: float = 0.99
+    """discount factor (Table 1's "0.01" read as a misprint; PAPER_NOTES.md)."""
+    lam: float = 0.95
+    """GAE lambda."""
+    clip_param: float = 0.2
+    """epsilon of the clipped surrogate, eq. (2) (Table 1)."""
+    value_loss_coef: float = 1.0
+    """c1 in eq. (4)."""
+    use_clipped_value_loss: bool = True
+    """clip the value loss as rsl_rl does."""
+    entropy_coef: float = 0.01
+    """constant entropy bonus of plain PPO."""
+    num_learning_epochs: int = 5
+    """epochs per update (Table 1)."""
+    num_mini_batches: int = 4
+    """minibatches per epoch (Table 1: 98304 / 24576)."""
+    learning_rate: float = 1e-3
+    """initial Adam learning rate."""
+    schedule: str = "adaptive"
+    """"adaptive" (KL-based, rsl_rl) or "fixed"."""
+    desired_kl: float = 0.01
+    """target KL of the adaptive schedule (Table 1)."""
+    max_grad_norm: float = 1.0
+    """gradient-norm clip."""
+
+
+@dataclass
+class ECIMConfig:
+    """The three ECIM modules (paper Sec. 3). Values the paper does not publish
+    are ours; see PAPER_NOTES.md and each module's docstring."""
+
+    use_aecpom: bool = True
+    """adaptive entropy coefficient (Sec. 3.1); off: constant ppo.entropy_coef."""
+    use_mcrf: bool = True
+    """temporal and spatial smoothness losses (Sec. 3.2)."""
+    use_imdeem: bool = True
+    """intrinsic rewards (Sec. 3.3)."""
+    entropy_schedule: str = "decay"
+    """beta_t schedule: "decay" (matches the text), "paper" (eq. (6) literally) or "constant"."""
+    beta_max: float = 0.02
+    """largest entropy coefficient."""
+    beta_min: float = 0.001
+    """smallest entropy coefficient (decay schedule)."""
+    tau: int = 100
+    """moving-average window of completed-episode returns, eq. (5)."""
+    R_max: float = 0.0
+    """maximum discounted episode return; 0 = derive from the reward scales."""
+    lambda_T: float = 0.01
+    """weight of the temporal smoothness loss L_T, eq. (10)."""
+    lambda_S: float = 0.01
+    """weight of the spatial smoothness loss L_S, eq. (10)."""
+    sigma: float = 0.05
+    """std of the observation perturbation of L_S, in observation units."""
+    eta_icm: float = 0.002
+    """ICM reward weight, eq. (11)."""
+    eta_rnd: float = 0.002
+    """RND reward weight, eq. (12)."""
+    eta_cnt: float = 0.002
+    """pseudo-count reward weight, eq. (14)."""
+    pseudo_count_form: str = "bellemare"
+    """eq. (13): "bellemare" (Bellemare et al. 2016) or "paper" (as printed)."""
+    novelty_state: str = "proprio+scan"
+    """state used for novelty: "proprio", "proprio+scan" or "scan"."""
+    intrinsic_lr: float = 1e-3
+    """learning rate of the ICM and RND networks."""
+    intrinsic_epochs: int = 1
+    """passes over the rollout to train ICM and RND per iteration."""
+
+
+@dataclass
+class Budget:
+    """How much to train: robots x steps x iterations, and how often to evaluate."""
+
+    num_envs: int
+    """parallel robots."""
+    num_steps: int
+    """policy steps per robot per iteration."""
+    iterations: int
+    """PPO iterations."""
+    eval_every: int
+    """evaluate every this many iterations (and at the end)."""
+    eval_episodes: int
+    """evaluation episodes per evaluation."""
+    eval_seconds: float
+    """length of one evaluation episode, seconds."""
+    checkpoint_every: int
+    """save a checkpoint every this many iterations (and at the end)."""
+
+
+BUDGETS = {
+    "smoke": Budget(num_envs=8, num_steps=8, iterations=3, eval_every=2, eval_episodes=2, eval_seconds=0.4, checkpoint_every=1),
+    "quick": Budget(num_envs=128, num_steps=24, iterations=12, eval_every=6, eval_episodes=4, eval_seconds=4.0, checkpoint_every=6),
+    "standard": Budget(num_envs=1024, num_steps=24, iterations=1000, eval_every=50, eval_episodes=8, eval_seconds=20.0, checkpoint_every=50),
+    "paper": Budget(num_envs=2048, num_steps=24, iterations=2000, eval_every=50, eval_episodes=16, eval_seconds=20.0, checkpoint_every=50),
+}
+"""Named budgets. `paper` is Sec. 4.1's protocol (2048 robots, 2000 iterations, evaluation every 50)."""
+
+VARIANTS = ("ppo", "ecim", "ecim_minus_aecpom", "ecim_minus_mcrf", "ecim_minus_imdeem")
+"""The five variants the paper compares (Sec. 4.4)."""
+
+
+def variant_config(name: str) -> ECIMConfig | None:
+    """The ECIM configuration of a variant; None for plain PPO. Each ablation
+    differs from `ecim` only in the module it removes."""
+    if name not in VARIANTS:
+        raise ValueError(f"unknown variant {name!r}; valid: {', '.join(VARIANTS)}")
+    if name == "ppo":
+        return None
+    cfg = ECIMConfig()
+    if name == "ecim_minus_aecpom":
+        cfg.use_aecpom = False
+    elif name == "ecim_minus_mcrf":
+        cfg.use_mcrf = False
+    elif name == "ecim_minus_imdeem":
+        cfg.use_imdeem = False
+    return cfg
+
+
+@dataclass
+class TrainConfig:
+    """One training run."""
+
+    variant: str = "ppo"
+    """one of VARIANTS."""
+    terrain: str = "flat"
+    """terrain name (ecim_ref.terrain.TERRAINS)."""
+    seed: int = 1
+    """root seed; every random stream derives from it."""
+    budget: str = "standard"
+    """name of the budget in BUDGETS."""
+    num_envs: int = 0
+    """override of the budget's robots (0: the budget's)."""
+    iterations: int = 0
+    """override of the budget's iterations (0: the budget's)."""
+    nthread: int = 2
+    """physics threads of mujoco.batch.Batch."""
+    torch_threads: int = 2
+    """torch intra-op threads."""
+    device: str = "cpu"
+    """torch device ("cpu", "cuda", ...)."""
+    env: EnvConfig = field(default_factory=EnvConfig)
+    """environment configuration."""
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+    """PPO configuration."""
+    ecim: ECIMConfig | None = None
+    """ECIM configuration (None for plain PPO)."""
+
+    def resolved_budget(self) -> Budget:
+        """The budget with the command-line overrides applied."""
+        if self.budget not in BUDGETS:
+            raise ValueError(f"unknown budget {self.budget!r}; valid: {', '.join(BUDGETS)}")
+        b = dataclasses.replace(BUDGETS[self.budget])
+        if self.num_envs:
+            b.num_envs = self.num_envs
+        if self.iterations:
+            b.iterations = self.iterations
+        return b
+
+
+def to_dict(cfg) -> dict:
+    """A JSON-ready dict of a (nested) config dataclass."""
+    return dataclasses.asdict(cfg)

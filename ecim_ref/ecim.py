@@ -1,0 +1,157 @@
+"""ECIM's joint objective (Sec. 3.4, eq. (16)): PPO + AECPOM + MCRF + IMDEEM.
+
+Paper section: Sec. 3.4, "Reinforcement Learning Integrated Optimization
+Architecture", and Fig. 2 (the data update flow).
+
+Key equations
+-------------
+(15)  r~_t = r_t + r_icm_t + r_rnd_t + r_cnt_t                  (intrinsic.combined_reward)
+(16)  L(theta) = E[L^PPO_t(theta; r~_t)] + lambda_T L_T + lambda_S L_S
+                 - beta_t E[H(pi_theta(.|s_t))]
+
+This module is where the pieces meet: `ppo.py`, `entropy.py`, `smooth.py` and
+`intrinsic.py` know nothing of each other. `Objective` plugs them into the
+shared training loop (train.py) through four hooks: the rewards that GAE sees
+(eq. 15), the entropy weight (beta_t, eqs 5-7), the extra loss added to each
+PPO minibatch (eq. 10), and the training of the intrinsic models after the
+update. Plain PPO is the same object with every module off and a constant
+entropy weight of 0.01; each ablation switches off exactly one module.
+
+What the paper leaves open and what we chose
+--------------------------------------------
+- R_max ("the maximum possible episode return under optimal control"): the
+  largest discounted return of the extrinsic reward, taking every positive
+  per-step term at its maximum: the two tracking terms (exp(.) <= 1) times
+  their scales and dt, summed over the 1000-step episode with gamma. The
+  feet-air-time term is positive only at touch-down and small; it is left out.
+  With legged_gym's scales: (1.0 + 0.5) * 0.02 = 0.03 per step, R_max ~= 3.0.
+- G_t in eq. (5) is the discounted extrinsic return of each completed episode
+  (intrinsic rewards excluded, so that beta_t tracks the task).
+- The novelty state of IMDEEM: proprioception (base velocities, gravity,
+  joint angles and velocities; not the commands nor the last action) plus the
+  height scan, per `ECIMConfig.novelty_state`.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from .config import ECIMConfig, PPOConfig
+from .entropy import AdaptiveEntropy, DiscountedReturnTracker, r_max_from_step_bound
+from .intrinsic import IMDEEM
+from .smooth import MCRF
+
+# observation layout of env.py: 0:3 lin vel, 3:6 ang vel, 6:9 gravity, 9:12 commands,
+# 12:24 joint angles, 24:36 joint velocities, 36:48 last action, 48:235 height scan
+PROPRIO_IDX = list(range(0, 9)) + list(range(12, 36))
+SCAN_IDX = list(range(48, 235))
+NOVELTY_STATES = {"proprio": PROPRIO_IDX, "scan": SCAN_IDX, "proprio+scan": PROPRIO_IDX + SCAN_IDX}
+
+
+def total_loss(L_ppo: torch.Tensor, L_T: torch.Tensor, L_S: torch.Tensor, entropy: torch.Tensor,
+               lambda_T: float, lambda_S: float, beta_t: float) -> torch.Tensor:
+    """Eq. (16): L = L^PPO(r~) + lambda_T L_T + lambda_S L_S - beta_t E[H].
+
+    `ppo.ppo_update` assembles exactly this sum per minibatch (L^PPO from
+    eqs (2)-(4), -beta_t H through `entropy_coef`, the smoothness terms
+    through `extra_loss`); this function states it in one line.
+    """
+    return L_ppo + lambda_T * L_T + lambda_S * L_S - beta_t * entropy.mean()  # eq. (16)
+
+
+def r_max_for(env, gamma: float) -> float:
+    """R_max of eq. (6) from the environment's positive reward scales (see module doc)."""
+    r_step = sum(max(env.reward_scales.get(k, 0.0), 0.0) for k in ("tracking_lin_vel", "tracking_ang_vel"))
+    return r_max_from_step_bound(r_step, gamma, env.max_episode_length)
+
+
+class Objective:
+    """The hooks train.py calls; ECIM's modules, or plain PPO when cfg is None."""
+
+    def __init__(self, cfg: ECIMConfig | None, env, ppo_cfg: PPOConfig, num_envs: int,
+                 device: torch.device, seed: int):
+        self.cfg, self.ppo_cfg = cfg, ppo_cfg
+        self.generator = torch.Generator(device=device).manual_seed(seed)
+        self.aecpom = self.mcrf = self.imdeem = None
+        self.tracker = DiscountedReturnTracker(num_envs, ppo_cfg.gamma)
+        if cfg is None:
+            return
+        if cfg.use_aecpom:
+            R_max = cfg.R_max or r_max_for(env, ppo_cfg.gamma)
+            self.aecpom = AdaptiveEntropy(cfg.entropy_schedule, cfg.beta_max, cfg.beta_min, cfg.tau, R_max,
+                                          beta_const=ppo_cfg.entropy_coef)
+        if cfg.use_mcrf:
+            self.mcrf = MCRF(cfg.lambda_T, cfg.lambda_S, cfg.sigma)
+        if cfg.use_imdeem:
+            self.idx = torch.tensor(NOVELTY_STATES[cfg.novelty_state], device=device)
+            with torch.random.fork_rng(devices=[]):
+                torch.manual_seed(seed)
+                self.imdeem = IMDEEM(len(self.idx), env_action_dim(env), eta_icm=cfg.eta_icm,
+                                     eta_rnd=cfg.eta_rnd, eta_cnt=cfg.eta_cnt, lr=cfg.intrinsic_lr,
+                                     count_form=cfg.pseudo_count_form, seed=seed).to(device)
+
+    # ---- hooks --------------------------------------------------------------
+    def on_step(self, rewards: torch.Tensor, dones: torch.Tensor) -> None:
+        """Per policy step: discounted returns G of finished episodes feed eq. (5)."""
+        G = self.tracker.step(rewards, dones)
+        if self.aecpom is not None and G.numel():
+            self.aecpom.observe(G)
+
+    def entropy_coef(self) -> float:
+        """beta_t (eq. 6) with AECPOM, else PPO's constant coefficient."""
+        return self.aecpom.beta_t if self.aecpom is not None else self.ppo_cfg.entropy_coef
+
+    @property
+    def extra_loss(self):
+        """lambda_T L_T + lambda_S L_S (eq. 10) per minibatch, or None."""
+        if self.mcrf is None:
+            return None
+        return lambda ac, batch: self.mcrf(ac.policy_mean, batch, self.generator)
+
+    def process_rollout(self, storage) -> dict:
+        """Eq. (15): add the intrinsic rewards to the stored extrinsic ones."""
+        logs = {"beta_t": self.entropy_coef()}
+        if self.aecpom is not None:
+            logs["R_t"] = self.aecpom.R_t
+        if self.imdeem is None:
+            return logs
+        s, s_next = storage.obs[..., self.idx], storage.next_obs[..., self.idx]
+        with torch.no_grad():
+            r = self.imdeem.rewards(s, storage.actions, s_next, storage.dones)
+        storage.rewards += r["r_int"]  # r~ = r + r_icm + r_rnd + r_cnt
+        for k in ("r_icm", "r_rnd", "r_cnt"):
+            if k in r:
+                logs[f"{k}_mean"], logs[f"{k}_std"] = float(r[k].mean()), float(r[k].std())
+        return logs
+
+    def after_update(self, storage) -> dict:
+        """Train ICM and RND and update the counts on this rollout."""
+        if self.imdeem is None:
+            return {}
+        s, s_next = storage.obs[..., self.idx], storage.next_obs[..., self.idx]
+        return self.imdeem.update(s.flatten(0, 1), storage.actions.flatten(0, 1), s_next.flatten(0, 1),
+                                  generator=self.generator, epochs=self.cfg.intrinsic_epochs)
+
+    # ---- checkpoints --------------------------------------------------------
+    def state_dict(self) -> dict:
+        return dict(generator=self.generator.get_state(), tracker=self.tracker.state_dict(),
+                    aecpom=None if self.aecpom is None else self.aecpom.state_dict(),
+                    imdeem=None if self.imdeem is None else self.imdeem.state_dict())
+
+    def load_state_dict(self, sd: dict) -> None:
+        self.generator.set_state(sd["generator"])
+        self.tracker.load_state_dict(sd["tracker"])
+        if self.aecpom is not None:
+            self.aecpom.load_state_dict(sd["aecpom"])
+        if self.imdeem is not None:
+            self.imdeem.load_state_dict(sd["imdeem"])
+
+
+def env_action_dim(env) -> int:
+    return env.actions.shape[1]
+
+
+def make_objective(cfg: ECIMConfig | None, env, ppo_cfg: PPOConfig, num_envs: int,
+                   device: torch.device, seed: int) -> Objective:
+    """The objective of a variant (cfg from config.variant_config)."""
+    return Objective(cfg, env, ppo_cfg, num_envs, device, seed)

@@ -1,0 +1,142 @@
+"""Evaluation rollouts of a policy -> the metrics of Sec. 4.2.
+
+Paper section: Sec. 4.1 ("performance is evaluated every 50 iterations") and
+Sec. 4.2 (the metrics, computed by metrics.py from the arrays collected here).
+
+Each evaluation runs the deterministic policy (the mean action) in a fresh
+environment of `E` robots with fixed seeds and fixed commands, for a fixed
+number of seconds, with no curriculum: robot e starts on row
+floor(e * num_rows / E) of the terrain, so the E episodes span the
+difficulties. A robot that falls is counted and reset, and its episode goes on.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import torch
+
+from . import metrics
+from .config import EnvConfig
+from .env import AnymalEnv
+
+DEFAULT_COMMANDS = ((1.0, 0.0, 0.0), (0.5, 0.0, 0.0), (0.0, 0.0, 1.0), (-0.5, 0.0, 0.0),
+                    (0.0, 0.5, 0.0), (0.7, 0.0, -0.5), (0.3, -0.3, 0.0), (0.0, 0.0, -1.0))
+"""The fixed evaluation commands (vx m/s, vy m/s, yaw rate rad/s), cycled over the robots."""
+
+
+def rollout(policy, terrain: str, commands, seconds: float, seed: int, nthread: int = 2,
+            device="cpu", env_cfg: EnvConfig | None = None, levels=None) -> dict:
+    """Run `policy(obs) -> actions` with one fixed command per robot.
+
+    Returns per-robot figures: distance travelled (xy displacement, m), mean
+    velocity error |v_xy - v_cmd| (m/s), mean yaw-rate error (rad/s), falls,
+    and the time series metrics.summarize_episode needs.
+    """
+    commands = np.asarray(commands, dtype=np.float64).reshape(-1, 3)
+    cfg = dataclasses.replace(env_cfg or EnvConfig(), curriculum=False, add_noise=False)
+    env = AnymalEnv(terrain, len(commands), seed=seed, nthread=nthread, device=device, cfg=cfg)
+    n = env.num_envs
+    env.levels[:] = (np.arange(n) * cfg.num_rows) // n if levels is None else levels
+    env.origins[:] = env.terrain.origins[env.levels, env.cols]
+    obs = env.reset()
+    env.set_commands(commands, heading=False)
+    obs = env.observe()
+    steps = int(round(seconds / env.dt))
+    start = env.qpos[:, :2].copy()
+    offset = np.zeros((n, 2))  # displacement banked before a fall's reset
+    falls = np.zeros(n, dtype=np.int64)
+    keys = ("torques", "joint_vel", "joint_acc", "base_ang_vel", "base_lin_acc", "base_pitch")
+    series = {k: [] for k in keys}
+    series["reward"], v_err, w_err = [], [], []
+    with torch.no_grad():
+        for _ in range(steps):
+            before = env.qpos[:, :2].copy()
+            obs, rew, done, info = env.step(policy(obs))
+            for k in keys:
+                series[k].append(info[k].cpu().numpy())
+            series["reward"].append(rew.cpu().numpy())
+            nxt = info["next_obs"].cpu().numpy()
+            v_err.append(np.linalg.norm(nxt[:, 0:2] / 2.0 - commands[:, :2], axis=1))
+            w_err.append(np.abs(nxt[:, 5] / 0.25 - commands[:, 2]))
+            d = done.cpu().numpy().astype(bool)
+            timeout = info["time_outs"].cpu().numpy().astype(bool)
+            falls += d & ~timeout
+            if d.any():  # bank the distance walked before the reset, restart from the new spawn
+                offset[d] += before[d] - start[d]
+                start[d] = env.qpos[d, :2]
+                env.set_commands(commands, heading=False)
+    distance = np.linalg.norm(offset + env.qpos[:, :2] - start, axis=1)
+    out = {k: np.stack(v) for k, v in series.items()}
+    out.update(distance=distance, vel_error=np.mean(v_err, axis=0), yaw_error=np.mean(w_err, axis=0),
+               falls=falls, commands=commands, dt=env.dt)
+    return out
+
+
+def evaluate_policy(policy, terrain: str, num_episodes: int, seconds: float, seed: int, nthread: int = 2,
+                    device="cpu", env_cfg: EnvConfig | None = None) -> dict:
+    """The Sec. 4.2 metrics over `num_episodes` fixed-command evaluation episodes (means)."""
+    cmds = [DEFAULT_COMMANDS[i % len(DEFAULT_COMMANDS)] for i in range(num_episodes)]
+    r = rollout(policy, terrain, cmds, seconds, seed, nthread, device, env_cfg)
+    per_robot = []
+    for e in range(num_episodes):
+        arrays = {k: r[k][:, e] for k in ("torques", "joint_vel", "joint_acc", "base_ang_vel", "base_lin_acc")}
+        arrays["pitch"], arrays["reward"] = r["base_pitch"][:, e], r["reward"][:, e]
+        per_robot.append(metrics.summarize_episode(arrays, r["dt"]))
+    out = {k: float(np.mean([m[k] for m in per_robot])) for k in per_robot[0]}
+    out.update(distance=float(r["distance"].mean()), vel_error=float(r["vel_error"].mean()),
+               yaw_error=float(r["yaw_error"].mean()), falls=int(r["falls"].sum()))
+    return out
+
+
+def make_evaluator(out_dir=None):
+    """The periodic evaluation of train.train: E fixed-command episodes of the
+    deterministic policy on the training terrain, one row per evaluation."""
+
+    def evaluator(trainer) -> dict:
+        b, cfg = trainer.budget, trainer.cfg
+        ac = trainer.ac
+        was_training = ac.training
+        ac.eval()
+        row = evaluate_policy(ac.act_inference, cfg.terrain, b.eval_episodes, b.eval_seconds,
+                              trainer.eval_seed, cfg.nthread, trainer.device, cfg.env)
+        ac.train(was_training)
+        return {"iteration": trainer.iteration, "env_steps": trainer.env_steps, **row}
+
+    return evaluator
+
+
+def evaluate_checkpoint(path, terrain, commands, seconds, robots=1, seed=0, nthread=2) -> list[dict]:
+    """Distance, velocity error and falls of a checkpoint's policy, per command."""
+    from .config import EnvConfig, PPOConfig
+    from .env import NUM_ACTIONS, NUM_OBS
+    from .ppo import ActorCritic
+    from .train import load_checkpoint
+    ck = load_checkpoint(path)
+    cfg = ck["config"]
+    p = PPOConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in cfg["ppo"].items()})
+    ac = ActorCritic(NUM_OBS, NUM_ACTIONS, p.actor_hidden, p.critic_hidden, p.init_std)
+    ac.load_state_dict(ck["ac"])
+    ac.eval()
+    env_cfg = _env_cfg(cfg["env"])
+    terrain = terrain or cfg["terrain"]
+    cmds = [list(c) for c in commands for _ in range(robots)]
+    r = rollout(ac.act_inference, terrain, cmds, seconds, seed, nthread, "cpu", env_cfg)
+    out = []
+    for i, c in enumerate(commands):
+        sl = slice(i * robots, (i + 1) * robots)
+        out.append(dict(command=list(c), terrain=terrain, seconds=seconds, robots=robots,
+                        distance=float(r["distance"][sl].mean()), vel_error=float(r["vel_error"][sl].mean()),
+                        yaw_error=float(r["yaw_error"][sl].mean()), falls=int(r["falls"][sl].sum())))
+    return out
+
+
+def _env_cfg(d: dict) -> EnvConfig:
+    """An EnvConfig from its saved dict (tuples and the nested reward scales restored)."""
+    from .config import RewardScales
+    d = dict(d)
+    d["rewards"] = RewardScales(**d["rewards"])
+    d["command_ranges"] = tuple(tuple(r) for r in d["command_ranges"])
+    d["friction_range"] = tuple(d["friction_range"])
+    return EnvConfig(**d)

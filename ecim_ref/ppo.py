@@ -1,0 +1,391 @@
+"""PPO with GAE, as legged_gym / rsl_rl ran it for ANYmal C: the ECIM baseline.
+
+Paper section
+-------------
+Sec. 2.3 "Detailed Explanation of the PPO Objective", eqs (1)-(4), and Table 1
+(hyper-parameters). ECIM (Sec. 3) keeps this PPO and adds an adaptive entropy
+weight beta_t (passed here as ``entropy_coef``), smoothness losses (plugged in
+through ``extra_loss``) and intrinsic rewards (added to the rewards before
+``compute_returns``). This module knows nothing of those extras.
+
+Key equations
+-------------
+(1) importance ratio     r_t(theta) = pi_theta(a_t|s_t) / pi_theta_old(a_t|s_t)
+                                    = exp(log pi_theta - log pi_theta_old)
+(2) clipped surrogate    L^CLIP = E_t[ min(r_t A_hat_t, clip(r_t, 1-epsilon, 1+epsilon) A_hat_t) ]
+(3) value loss           L^VF   = E_t[ (V_theta(s_t) - V_target(s_t))^2 ]
+(4) PPO objective        L^PPO  = L^CLIP + c1 L^VF
+A_hat_t is the GAE estimate (Schulman et al. 2016):
+    delta_t = r_t + gamma (1 - d_t) V(s_{t+1}) - V(s_t)
+    A_hat_t = delta_t + gamma lam (1 - d_t) A_hat_{t+1},   V_target = A_hat + V.
+
+What the paper leaves open and what we chose
+--------------------------------------------
+- Sign of eq. (4). As printed, L^CLIP (to maximise) and c1 L^VF (to minimise)
+  are added. We minimise  -L^CLIP + c1 L^VF - beta H  (Schulman et al. 2017).
+- Eq. (3) has no clipping; the baseline (rsl_rl, use_clipped_value_loss=True)
+  clips the value change to +-epsilon and takes the max of both squared
+  errors. We follow rsl_rl; ``clipped=False`` gives the plain eq. (3).
+- Table 1 lists "Discount factor 0.01" and "GAE discount factor 0.99". We read
+  this as garbled and use the legged_gym ANYmal C values gamma=0.99, lam=0.95
+  (0.01 is legged_gym's entropy coefficient). Batch 98304 = 4096 envs x 24
+  steps in legged_gym; with the paper's 2048 envs it needs 48 steps per env.
+  Mini-batch 24576 = batch / 4, so num_mini_batches=4; epochs 5; clip 0.2;
+  desired KL 0.01 (adaptive learning rate, rsl_rl's rule, initial lr 1e-3).
+- Time-outs: rsl_rl adds gamma * V(s_t) (the value of the *current* state) to
+  the reward at a time-out. We bootstrap with V(s_T) of the true, pre-reset
+  next observation when the caller supplies it (``terminal_values``); without
+  it we fall back to rsl_rl's V(s_t) approximation.
+- Policy std: rsl_rl stores std itself as the parameter; we store log_std (std
+  stays positive), initialised at log(init_std), init_std=1.0 as rsl_rl.
+- Minibatches: rsl_rl draws one permutation and reuses it for all epochs and
+  drops the remainder when the batch does not divide; we draw a fresh
+  permutation per epoch and split it into near-equal parts (no sample lost).
+- Old std for the KL of the adaptive schedule: rsl_rl stores sigma per sample;
+  since the std is state-independent and the rollout was taken with the
+  parameters at the start of the update, we snapshot std there (identical).
+- Advantages are normalised over the whole batch once after GAE (rsl_rl v1),
+  not per minibatch. No observation normalisation here (the env's job).
+- Network: ELU MLPs (512, 256, 128) for actor and critic, separate, PyTorch's
+  default initialisation, as legged_gym's ANYmal C config.
+
+References
+----------
+- J. Schulman, F. Wolski, P. Dhariwal, A. Radford, O. Klimov, "Proximal Policy
+  Optimization Algorithms", arXiv:1707.06347, 2017.
+- J. Schulman, P. Moritz, S. Levine, M. Jordan, P. Abbeel, "High-Dimensional
+  Continuous Control Using Generalized Advantage Estimation", ICLR 2016.
+- N. Rudin, D. Hoeller, P. Reist, M. Hutter, "Learning to Walk in Minutes Using
+  Massively Parallel Deep Reinforcement Learning", CoRL 2021 (legged_gym,
+  rsl_rl).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+
+import torch
+from torch import nn
+
+LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
+
+
+# ----------------------------------------------------------------------------
+# Gaussian policy helpers (diagonal Gaussian, summed over action dimensions)
+# ----------------------------------------------------------------------------
+def gaussian_log_prob(mean, std, actions):
+    """log pi(a|s) of a diagonal Gaussian, summed over the last dim -> [B]."""
+    z = (actions - mean) / std
+    return (-0.5 * z.pow(2) - torch.log(std) - LOG_SQRT_2PI).sum(-1)  # sum_i -z_i^2/2 - log s_i - log sqrt(2 pi)
+
+
+def gaussian_entropy(std, batch_shape):
+    """Per-sample entropy H = sum_i (1/2 + log sqrt(2 pi) + log s_i); shape batch_shape."""
+    if isinstance(batch_shape, int):
+        batch_shape = (batch_shape,)
+    h = (0.5 + LOG_SQRT_2PI + torch.log(std)).sum(-1)  # H(N(mu, s^2)) = 1/2 log(2 pi e s^2)
+    return h.expand(*batch_shape)
+
+
+def gaussian_kl(mu_old, std_old, mu_new, std_new):
+    """KL(old || new) of diagonal Gaussians, per sample, summed over dims."""
+    kl = (torch.log(std_new / std_old)
+          + (std_old.pow(2) + (mu_old - mu_new).pow(2)) / (2.0 * std_new.pow(2))
+          - 0.5)  # log(s1/s0) + (s0^2 + (m0 - m1)^2) / (2 s1^2) - 1/2
+    return kl.sum(-1)
+
+
+# ----------------------------------------------------------------------------
+# Actor-critic
+# ----------------------------------------------------------------------------
+def _mlp(in_dim, hidden, out_dim):
+    layers, d = [], in_dim
+    for h in hidden:
+        layers += [nn.Linear(d, h), nn.ELU()]
+        d = h
+    layers.append(nn.Linear(d, out_dim))
+    return nn.Sequential(*layers)
+
+
+class ActorCritic(nn.Module):
+    """Separate ELU MLPs for mu_theta(s) and V(s); state-independent log-std."""
+
+    def __init__(self, obs_dim, act_dim, actor_hidden=(512, 256, 128),
+                 critic_hidden=(512, 256, 128), init_std=1.0):
+        super().__init__()
+        self.actor = _mlp(obs_dim, actor_hidden, act_dim)
+        self.critic = _mlp(obs_dim, critic_hidden, 1)
+        self.log_std = nn.Parameter(torch.full((act_dim,), math.log(init_std)))
+
+    def policy_mean(self, obs):
+        """mu_theta(s), [B, act_dim]."""
+        return self.actor(obs)
+
+    @property
+    def std(self):
+        """sigma = exp(log_std), [act_dim]."""
+        return self.log_std.exp()
+
+    def value(self, obs):
+        """V(s), [B]."""
+        return self.critic(obs).squeeze(-1)
+
+    @torch.no_grad()
+    def act(self, obs, generator):
+        """Sample a = mu + sigma * eps, eps ~ N(0, I) drawn from ``generator``.
+
+        The noise is drawn on the generator's device and moved to obs's
+        device, so one seed gives the same actions on CPU and GPU.
+        Returns (action, log_prob [B], value [B], mean [B, A]).
+        """
+        mean = self.policy_mean(obs)
+        std = self.std
+        eps = torch.randn(mean.shape, generator=generator, device=generator.device,
+                          dtype=mean.dtype).to(mean.device)
+        action = mean + std * eps  # a = mu + sigma * eps
+        return action, gaussian_log_prob(mean, std, action), self.value(obs), mean
+
+    def evaluate(self, obs, actions):
+        """(log_prob [B], entropy [B], value [B], mean [B, A]), with grad."""
+        mean = self.policy_mean(obs)
+        std = self.std
+        return (gaussian_log_prob(mean, std, actions),
+                gaussian_entropy(std, mean.shape[:-1]),
+                self.value(obs), mean)
+
+    @torch.no_grad()
+    def act_inference(self, obs):
+        """Deterministic action: the mean mu_theta(s)."""
+        return self.policy_mean(obs)
+
+
+# ----------------------------------------------------------------------------
+# Returns and advantages
+# ----------------------------------------------------------------------------
+def bootstrap_timeouts(rewards, timeouts, terminal_values, gamma):
+    """r_t + gamma * V(s_T) where the episode was cut by a time-out, else r_t.
+
+    A time-out is not a true end of the task, so the tail of the return that
+    the cut removed is replaced by the critic's estimate V(s_T) of the true
+    (pre-reset) next state. The step stays ``done`` for GAE. [T, N].
+    """
+    return rewards + gamma * terminal_values * timeouts.to(rewards.dtype)  # r_t + gamma V(s_T) 1[timeout]
+
+
+def compute_gae(rewards, values, dones, last_values, gamma=0.99, lam=0.95):
+    """GAE advantages A_hat (the A_hat_t of eq. (2)) and targets V_target of eq. (3).
+
+    rewards, values, dones: [T, N] (dones = 1 where the episode ended after
+    step t, by termination or time-out); last_values: V(s_T) of the state
+    after the last step, [N]. Returns (advantages, returns), both [T, N].
+    """
+    T = rewards.shape[0]
+    not_done = 1.0 - dones.to(rewards.dtype)
+    advantages = torch.zeros_like(rewards)
+    next_adv = torch.zeros_like(last_values)
+    next_values = last_values
+    for t in reversed(range(T)):
+        delta = rewards[t] + gamma * not_done[t] * next_values - values[t]  # delta_t = r_t + gamma (1-d_t) V(s_{t+1}) - V(s_t)
+        next_adv = delta + gamma * lam * not_done[t] * next_adv  # A_t = delta_t + gamma lam (1-d_t) A_{t+1}
+        advantages[t] = next_adv
+        next_values = values[t]
+    returns = advantages + values  # V_target = A_hat + V
+    return advantages, returns
+
+
+# ----------------------------------------------------------------------------
+# Losses, eqs (1)-(4)
+# ----------------------------------------------------------------------------
+def surrogate_loss(log_prob, old_log_prob, advantages, clip_param=0.2):
+    """Clipped surrogate, eq. (2), with the ratio r_t of eq. (1); a loss to minimise.
+
+    Returns -mean(min(r A_hat, clip(r, 1-epsilon, 1+epsilon) A_hat)).
+    """
+    epsilon = clip_param
+    r_t = torch.exp(log_prob - old_log_prob)  # eq. (1): r_t = pi_theta / pi_old = exp(log pi - log pi_old)
+    A_hat = advantages
+    L_clip = torch.min(r_t * A_hat, torch.clamp(r_t, 1.0 - epsilon, 1.0 + epsilon) * A_hat)  # eq. (2)
+    return -L_clip.mean()
+
+
+def value_loss(values, old_values, returns, clip_param=0.2, clipped=True):
+    """Value loss, eq. (3), optionally in rsl_rl's clipped form.
+
+    clipped: mean(max((V - R)^2, (V_old + clip(V - V_old, -epsilon, epsilon) - R)^2));
+    else the plain eq. (3): mean((V - R)^2).
+    """
+    unclipped = (values - returns).pow(2)  # eq. (3): (V_theta(s_t) - V_target)^2
+    if not clipped:
+        return unclipped.mean()
+    v_clip = old_values + (values - old_values).clamp(-clip_param, clip_param)  # V_old + clip(V - V_old, -eps, eps)
+    return torch.max(unclipped, (v_clip - returns).pow(2)).mean()
+
+
+def ppo_loss(surrogate, value_loss, c1=1.0):
+    """Eq. (4), L^PPO = L^CLIP + c1 L^VF, with ``surrogate`` already the loss -L^CLIP."""
+    return surrogate + c1 * value_loss  # eq. (4) in loss-to-minimise sign: -L^CLIP + c1 L^VF
+
+
+def adaptive_lr(lr, kl, desired_kl=0.01, lr_min=1e-5, lr_max=1e-2):
+    """rsl_rl's KL-adaptive learning rate (no paper equation; Table 1's desired KL)."""
+    if kl > 2.0 * desired_kl:
+        return max(lr_min, lr / 1.5)
+    if 0.0 < kl < 0.5 * desired_kl:
+        return min(lr_max, lr * 1.5)
+    return lr
+
+
+def explained_variance(values, returns):
+    """1 - Var[R - V] / Var[R]; nan when Var[R] = 0."""
+    var_r = returns.float().var()
+    if var_r.item() == 0.0:
+        return float("nan")
+    return float(1.0 - (returns - values).float().var() / var_r)
+
+
+# ----------------------------------------------------------------------------
+# Rollout storage
+# ----------------------------------------------------------------------------
+class RolloutStorage:
+    """On-policy buffer of T = num_steps transitions for N = num_envs envs.
+
+    Tensors are [T, N, ...]. ``next_obs`` is the true next observation (pre-
+    reset at episode ends), kept beside ``obs`` so that (s_t, s_{t+1}) pairs
+    reach the loss together (ECIM's temporal smoothness L_T needs them).
+    """
+
+    FIELDS = ("obs", "next_obs", "actions", "log_probs", "values", "rewards",
+              "dones", "timeouts", "means")
+
+    def __init__(self, num_envs, num_steps, obs_dim, act_dim, device="cpu"):
+        self.num_envs, self.num_steps, self.device = num_envs, num_steps, torch.device(device)
+        T, N = num_steps, num_envs
+        z = lambda *shape: torch.zeros(*shape, device=self.device)  # noqa: E731
+        self.obs, self.next_obs = z(T, N, obs_dim), z(T, N, obs_dim)
+        self.actions, self.means = z(T, N, act_dim), z(T, N, act_dim)
+        self.log_probs, self.values, self.rewards = z(T, N), z(T, N), z(T, N)
+        self.dones, self.timeouts = z(T, N), z(T, N)
+        self.advantages, self.returns = z(T, N), z(T, N)
+        self.step = 0
+        self.returns_ready = False
+
+    def add(self, obs, next_obs, actions, log_probs, values, rewards, dones, timeouts, means):
+        """Write one transition of all envs at the current step."""
+        if self.step >= self.num_steps:
+            raise RuntimeError(f"RolloutStorage is full ({self.num_steps} steps); call clear() first")
+        for name, x in zip(self.FIELDS, (obs, next_obs, actions, log_probs, values,
+                                         rewards, dones, timeouts, means)):
+            getattr(self, name)[self.step].copy_(torch.as_tensor(x).detach().reshape(
+                getattr(self, name)[self.step].shape))  # copy_ casts bool/float and moves device
+        self.step += 1
+        self.returns_ready = False
+
+    def clear(self):
+        self.step = 0
+        self.returns_ready = False
+
+    def compute_returns(self, last_values, gamma, lam, terminal_values=None):
+        """Time-out bootstrap, GAE, then batch-wide advantage normalisation.
+
+        terminal_values: V(next_obs), [T, N], computed by the caller (e.g.
+        ``ac.value(storage.next_obs.flatten(0, 1)).view(T, N)``); only its
+        entries at time-outs matter. None: rsl_rl's approximation V(s_t).
+        Stored rewards are left raw; the bootstrapped ones go to
+        ``self.bootstrapped_rewards``.
+        """
+        if self.step != self.num_steps:
+            raise RuntimeError(f"RolloutStorage holds {self.step}/{self.num_steps} steps")
+        if terminal_values is None:
+            terminal_values = self.values
+        self.bootstrapped_rewards = bootstrap_timeouts(
+            self.rewards, self.timeouts, terminal_values.to(self.device).detach(), gamma)
+        adv, self.returns = compute_gae(self.bootstrapped_rewards, self.values, self.dones,
+                                        last_values.to(self.device).detach().reshape(-1), gamma, lam)
+        self.advantages = (adv - adv.mean()) / (adv.std() + 1e-8)  # A_hat <- (A_hat - mean) / std
+        self.returns_ready = True
+
+    def minibatches(self, num_mini_batches, num_epochs, generator):
+        """Yield ``num_epochs * num_mini_batches`` dicts of flattened [B, ...] tensors.
+
+        Each epoch draws a fresh permutation of all T*N samples from
+        ``generator`` and splits it into ``num_mini_batches`` near-equal parts.
+        """
+        if not self.returns_ready:
+            raise RuntimeError("call compute_returns() before minibatches()")
+        flat = {
+            "obs": self.obs, "next_obs": self.next_obs, "pair_valid": 1.0 - self.dones,
+            "actions": self.actions, "old_log_probs": self.log_probs,
+            "old_values": self.values, "returns": self.returns,
+            "advantages": self.advantages, "old_means": self.means,
+        }
+        flat = {k: v.flatten(0, 1) for k, v in flat.items()}
+        batch_size = self.num_steps * self.num_envs
+        for _ in range(num_epochs):
+            perm = torch.randperm(batch_size, generator=generator,
+                                  device=generator.device).to(self.device)
+            for idx in torch.tensor_split(perm, num_mini_batches):
+                yield {k: v[idx] for k, v in flat.items()}
+
+
+# ----------------------------------------------------------------------------
+# The update
+# ----------------------------------------------------------------------------
+def ppo_update(actor_critic, optimizer, storage, *, generator, num_epochs=5, num_mini_batches=4,
+               clip_param=0.2, value_loss_coef=1.0, entropy_coef=0.01, use_clipped_value_loss=True,
+               desired_kl=0.01, schedule="adaptive", learning_rate=1e-3, max_grad_norm=1.0,
+               extra_loss=None):
+    """Epochs x minibatches of gradient steps on eqs (2)-(4) minus the entropy bonus.
+
+    Per minibatch: loss = -L^CLIP + c1 L^VF - entropy_coef * mean H + extra,
+    where entropy_coef is ECIM's beta_t and ``extra_loss(actor_critic, batch)
+    -> (tensor, dict of floats)`` adds e.g. the smoothness terms. With
+    schedule="adaptive" the learning rate follows ``adaptive_lr`` on the
+    minibatch KL(old || new), set on all param groups before the step.
+    ``learning_rate`` is written to the optimizer at the start (the caller
+    carries the returned lr to the next call). Returns (stats, new_lr), stats
+    being means over minibatches (learning_rate: the final one).
+    """
+    c1 = value_loss_coef
+    lr = float(learning_rate)
+    for group in optimizer.param_groups:
+        group["lr"] = lr
+    old_std = actor_critic.std.detach().clone()  # the rollout's sigma (state-independent)
+    sums, n = defaultdict(float), 0
+    for batch in storage.minibatches(num_mini_batches, num_epochs, generator):
+        log_prob, entropy, value, mean = actor_critic.evaluate(batch["obs"], batch["actions"])
+        with torch.no_grad():
+            kl = gaussian_kl(batch["old_means"], old_std, mean, actor_critic.std).mean()
+            r_t = torch.exp(log_prob - batch["old_log_probs"])
+            clip_fraction = ((r_t - 1.0).abs() > clip_param).float().mean()
+        if schedule == "adaptive" and desired_kl is not None:
+            lr = adaptive_lr(lr, kl.item(), desired_kl)
+            for group in optimizer.param_groups:
+                group["lr"] = lr
+
+        surrogate = surrogate_loss(log_prob, batch["old_log_probs"], batch["advantages"], clip_param)
+        v_loss = value_loss(value, batch["old_values"], batch["returns"], clip_param,
+                            clipped=use_clipped_value_loss)
+        H = entropy.mean()
+        loss = ppo_loss(surrogate, v_loss, c1) - entropy_coef * H  # L^PPO - beta_t E[H]
+        extra_stats = {}
+        if extra_loss is not None:
+            extra, extra_stats = extra_loss(actor_critic, batch)
+            loss = loss + extra
+
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        nn.utils.clip_grad_norm_(actor_critic.parameters(), max_grad_norm)
+        optimizer.step()
+
+        sums["surrogate_loss"] += surrogate.item()
+        sums["value_loss"] += v_loss.item()
+        sums["entropy"] += H.item()
+        sums["kl"] += kl.item()
+        sums["clip_fraction"] += clip_fraction.item()
+        for k, v in extra_stats.items():
+            sums[k] += float(v)
+        n += 1
+    stats = {k: v / max(n, 1) for k, v in sums.items()}
+    stats["learning_rate"] = lr
+    return stats, lr

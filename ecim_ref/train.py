@@ -1,0 +1,260 @@
+"""The training loop every variant shares: collect -> intrinsic -> GAE -> update.
+
+Paper section: Sec. 3.4 and Fig. 2 (the data flow of one ECIM iteration) and
+Sec. 4.1 (the protocol: robots x steps x iterations, evaluation every 50).
+
+One iteration, as data:
+    for t < num_steps: a ~ pi(.|s); env.step(a) -> s', r, done, time_out
+    objective.process_rollout(storage)      IMDEEM: r~ = r + r_icm + r_rnd + r_cnt (eq. 15)
+    storage.compute_returns(...)            GAE, time-outs bootstrapped with V(s_T)
+    ppo_update(..., entropy_coef=beta_t, extra_loss=L_smooth)   eq. (16)
+    objective.after_update(storage)         train ICM / RND, update counts
+    one row of metrics.csv (deterministic) and one of timing.csv (wall clock)
+
+Determinism (../shared/DESIGN.md): one root seed; the env, policy sampling,
+minibatch shuffles and the objective's own randomness each draw from their
+own generator derived from it; torch's thread count is fixed. Checkpoints hold
+every RNG state, the whole simulation state and the log position, so an
+interrupted run resumed with `--resume` ends bit-identical to an uninterrupted
+one. Files are written atomically (temp file + os.replace).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from . import config as C
+from .ecim import make_objective
+from .env import AnymalEnv, NUM_ACTIONS, NUM_OBS
+from .ppo import ActorCritic, RolloutStorage, explained_variance, ppo_update
+
+CHECKPOINT = "checkpoint.pt"
+METRICS = "metrics.csv"
+TIMING = "timing.csv"
+CONFIG = "config.json"
+EVAL = "eval.csv"
+
+
+class CheckpointError(RuntimeError):
+    """A checkpoint that is missing, unreadable or from another configuration."""
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write a file so that it is either the old or the whole new one."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    with open(tmp, "wb") as f:
+        f.write(data)
+    os.replace(tmp, path)
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    atomic_write_bytes(path, text.encode())
+
+
+def seeds(root: int) -> dict:
+    """Independent seeds for each random stream, derived from the root seed."""
+    names = ("env", "init", "act", "minibatch", "objective", "eval")
+    children = np.random.SeedSequence(root).spawn(len(names))
+    return {n: int(c.generate_state(1, dtype=np.uint32)[0]) for n, c in zip(names, children)}
+
+
+def load_checkpoint(path: Path) -> dict:
+    """A checkpoint's contents, or CheckpointError with a one-line reason."""
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"no checkpoint at {path}")
+    try:
+        return torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as e:  # torch raises many kinds for a damaged file
+        raise CheckpointError(f"cannot read checkpoint {path}: {type(e).__name__}: {str(e).splitlines()[0][:120]}")
+
+
+class Trainer:
+    """Holds the environment, networks, optimiser, objective and logs of one run."""
+
+    def __init__(self, cfg: C.TrainConfig, out_dir: Path):
+        self.cfg, self.out = cfg, Path(out_dir)
+        if cfg.ecim is None:
+            cfg.ecim = C.variant_config(cfg.variant)
+        self.budget = cfg.resolved_budget()
+        torch.set_num_threads(cfg.torch_threads)
+        self.device = torch.device(cfg.device)
+        s = seeds(cfg.seed)
+        self.env = AnymalEnv(cfg.terrain, self.budget.num_envs, seed=s["env"], nthread=cfg.nthread,
+                             device=self.device, cfg=cfg.env)
+        torch.manual_seed(s["init"])
+        p = cfg.ppo
+        self.ac = ActorCritic(NUM_OBS, NUM_ACTIONS, p.actor_hidden, p.critic_hidden, p.init_std).to(self.device)
+        self.optimizer = torch.optim.Adam(self.ac.parameters(), lr=p.learning_rate)
+        self.lr = p.learning_rate
+        self.gen_act = torch.Generator(device=self.device).manual_seed(s["act"])
+        self.gen_mb = torch.Generator(device=self.device).manual_seed(s["minibatch"])
+        self.objective = make_objective(cfg.ecim, self.env, p, self.budget.num_envs, self.device, s["objective"])
+        self.storage = RolloutStorage(self.budget.num_envs, self.budget.num_steps, NUM_OBS, NUM_ACTIONS, self.device)
+        self.iteration = 0
+        self.env_steps = 0
+        self.obs = self.env.reset()
+        self.eval_seed = s["eval"]
+        self._rows: list[dict] = []
+        self._timing: list[dict] = []
+        self._evals: list[dict] = []
+
+    # ------------------------------------------------------------------ one iteration
+    def collect(self) -> dict:
+        """Run num_steps policy steps of every robot into the storage."""
+        st, env = self.storage, self.env
+        st.clear()
+        ep_ret, ep_len, ep_terms, unstable = [], [], {}, 0
+        with torch.no_grad():
+            for _ in range(self.budget.num_steps):
+                actions, log_probs, values, means = self.ac.act(self.obs, self.gen_act)
+                obs, rewards, dones, info = env.step(actions)
+                st.add(self.obs, info["next_obs"], actions, log_probs, values, rewards, dones,
+                       info["time_outs"], means)
+                self.objective.on_step(rewards, dones)
+                unstable += info["unstable"]
+                if "episode" in info:
+                    ep = info["episode"]
+                    ep_ret.append(ep["ret"])
+                    ep_len.append(ep["length"])
+                    for k, v in ep["terms"].items():
+                        ep_terms.setdefault(k, []).append(v)
+                self.obs = obs
+        self.env_steps += self.budget.num_steps * self.budget.num_envs
+        row = dict(episodes=int(sum(len(r) for r in ep_ret)), unstable=unstable,
+                   terrain_level=float(env.levels.mean()))
+        if ep_ret:
+            row["mean_return"] = float(np.concatenate(ep_ret).mean())
+            row["mean_episode_length"] = float(np.concatenate(ep_len).mean())
+            for k, v in ep_terms.items():  # legged_gym logs episode sums per second of episode
+                row[f"rew_{k}"] = float(np.concatenate(v).mean() / env.cfg.episode_length_s)
+        return row
+
+    def learn(self) -> dict:
+        """Intrinsic rewards, GAE and the PPO/ECIM update."""
+        st, p = self.storage, self.cfg.ppo
+        row = dict(self.objective.process_rollout(st))
+        with torch.no_grad():
+            last_values = self.ac.value(self.obs)
+            terminal_values = self.ac.value(st.next_obs.flatten(0, 1)).view(st.num_steps, st.num_envs)
+        st.compute_returns(last_values, p.gamma, p.lam, terminal_values=terminal_values)
+        stats, self.lr = ppo_update(
+            self.ac, self.optimizer, st, generator=self.gen_mb, num_epochs=p.num_learning_epochs,
+            num_mini_batches=p.num_mini_batches, clip_param=p.clip_param, value_loss_coef=p.value_loss_coef,
+            entropy_coef=self.objective.entropy_coef(), use_clipped_value_loss=p.use_clipped_value_loss,
+            desired_kl=p.desired_kl, schedule=p.schedule, learning_rate=self.lr, max_grad_norm=p.max_grad_norm,
+            extra_loss=self.objective.extra_loss)
+        row.update(stats)
+        row["explained_variance"] = explained_variance(st.values.flatten(), st.returns.flatten())
+        row["action_std"] = float(self.ac.std.mean())
+        row.update(self.objective.after_update(st))
+        return row
+
+    def iterate(self) -> dict:
+        t0 = time.perf_counter()
+        row = self.collect()
+        t1 = time.perf_counter()
+        row.update(self.learn())
+        t2 = time.perf_counter()
+        self.iteration += 1
+        row = {"iteration": self.iteration, "env_steps": self.env_steps, **row}
+        n = self.budget.num_envs * self.budget.num_steps
+        self._rows.append(row)
+        self._timing.append(dict(iteration=self.iteration, collect_s=t1 - t0, learn_s=t2 - t1,
+                                 collect_steps_per_s=n / (t1 - t0), total_steps_per_s=n / (t2 - t0)))
+        return row
+
+    # ------------------------------------------------------------------ files
+    def state_dict(self) -> dict:
+        return dict(iteration=self.iteration, env_steps=self.env_steps, lr=self.lr,
+                    ac=self.ac.state_dict(), optimizer=self.optimizer.state_dict(),
+                    gen_act=self.gen_act.get_state(), gen_mb=self.gen_mb.get_state(),
+                    objective=self.objective.state_dict(), env=self.env.state_dict(),
+                    obs=self.obs.cpu(), rows=list(self._rows), timing=list(self._timing), evals=list(self._evals),
+                    config=C.to_dict(self.cfg))
+
+    def load_state_dict(self, sd: dict) -> None:
+        if sd.get("config", {}).get("variant") != self.cfg.variant or sd["config"].get("terrain") != self.cfg.terrain:
+            raise CheckpointError("checkpoint belongs to another variant or terrain")
+        self.iteration, self.env_steps, self.lr = sd["iteration"], sd["env_steps"], sd["lr"]
+        self.ac.load_state_dict(sd["ac"])
+        self.optimizer.load_state_dict(sd["optimizer"])
+        self.gen_act.set_state(sd["gen_act"])
+        self.gen_mb.set_state(sd["gen_mb"])
+        self.objective.load_state_dict(sd["objective"])
+        self.env.load_state_dict(sd["env"])
+        self.obs = sd["obs"].to(self.device)
+        self._rows, self._timing, self._evals = list(sd["rows"]), list(sd["timing"]), list(sd["evals"])
+
+    def save(self) -> None:
+        self.out.mkdir(parents=True, exist_ok=True)
+        buf = io.BytesIO()
+        torch.save(self.state_dict(), buf)
+        atomic_write_bytes(self.out / CHECKPOINT, buf.getvalue())
+        write_csv(self.out / METRICS, self._rows)
+        write_csv(self.out / TIMING, self._timing)
+        if self._evals:
+            write_csv(self.out / EVAL, self._evals)
+
+    def write_config(self) -> None:
+        self.out.mkdir(parents=True, exist_ok=True)
+        d = C.to_dict(self.cfg)
+        d["resolved_budget"] = C.to_dict(self.budget)
+        atomic_write_text(self.out / CONFIG, json.dumps(d, indent=2, sort_keys=True) + "\n")
+
+
+def write_csv(path: Path, rows: list[dict]) -> None:
+    """Rows with possibly different keys, as one CSV (missing cells empty)."""
+    keys: list[str] = []
+    for r in rows:
+        keys += [k for k in r if k not in keys]
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=keys, lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()})
+    atomic_write_text(path, buf.getvalue())
+
+
+def train(cfg: C.TrainConfig, out_dir: Path, resume: bool = False, progress: bool = True,
+          stop_after: int | None = None, evaluator=None) -> Trainer:
+    """Train one variant on one terrain; returns the trainer at the end.
+
+    `stop_after` ends the run after that many iterations of this call (to test
+    interruption); `evaluator(trainer)` is called every `eval_every` iterations
+    and at the end.
+    """
+    trainer = Trainer(cfg, out_dir)
+    ck = Path(out_dir) / CHECKPOINT
+    if resume and ck.exists():
+        trainer.load_state_dict(load_checkpoint(ck))
+    trainer.write_config()
+    b = trainer.budget
+    done_here = 0
+    bar = tqdm(total=b.iterations, initial=trainer.iteration, disable=not progress, dynamic_ncols=True,
+               desc=f"{cfg.variant}/{cfg.terrain}/s{cfg.seed}", unit="it")
+    while trainer.iteration < b.iterations:
+        row = trainer.iterate()
+        done_here += 1
+        it = trainer.iteration
+        bar.update(1)
+        bar.set_postfix(ret=f"{row.get('mean_return', float('nan')):.2f}", lvl=f"{row['terrain_level']:.1f}",
+                        std=f"{row['action_std']:.2f}")
+        if evaluator is not None and (it % b.eval_every == 0 or it == b.iterations):
+            trainer._evals.append(evaluator(trainer))
+        if it % b.checkpoint_every == 0 or it == b.iterations:
+            trainer.save()
+        if stop_after is not None and done_here >= stop_after:
+            break
+    bar.close()
+    return trainer

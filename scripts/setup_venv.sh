@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# Create ./.venv and install ecim_ref into it, idempotently.
+# Sourced by tests/run.sh and reproduce.sh; needs only python3 and pip.
+# torch is pinned to 2.13.0 here (a CPU build lies on the project's machines);
+# the package itself only asks for torch>=2.2, so other machines may differ.
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+VENV="${ECIM_VENV:-$ROOT/.venv}"
+PY="$VENV/bin/python"
+STAMP="$VENV/.ecim_ref_installed"
+if [ ! -x "$PY" ]; then
+    python3 -m venv "$VENV"
+fi
+want="$(cat "$ROOT/pyproject.toml" | cksum)"
+if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$want" ]; then
+    "$PY" -m pip install -q --upgrade pip >/dev/null
+    if ! "$PY" -c "import torch" >/dev/null 2>&1; then
+        "$PY" -m pip install -q "torch==${ECIM_TORCH_VERSION:-2.13.0}"
+    fi
+    "$PY" -m pip install -q -e "$ROOT[test]"
+    echo "$want" > "$STAMP"
+fi
+export ECIM_PY="$PY"

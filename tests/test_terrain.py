@@ -1,0 +1,256 @@
+"""Tests for ecim_ref.terrain: geometry of each terrain, purity, and agreement
+of Terrain.height_at with the surface MuJoCo ray-casts and collides with."""
+import mujoco
+import numpy as np
+import pytest
+
+from ecim_ref.terrain import TERRAINS, make_terrain
+
+
+GROUPS_0_TO_2 = np.array([1, 1, 1, 0, 0, 0], np.uint8)   # rays see the terrain, not probes
+
+
+def tile_block(t, r, c):
+    """Heights of tile (r, c) including its far (shared) edge: [n + 1, n + 1]."""
+    hs = t.horizontal_scale
+    n, nb = round(t.tile_size / hs), round(t.border / hs)
+    return t.heights[nb + r * n: nb + (r + 1) * n + 1, nb + c * n: nb + (c + 1) * n + 1]
+
+
+def runs(line):
+    """(values, lengths) of the runs of equal consecutive values."""
+    starts = np.r_[0, np.flatnonzero(np.diff(line) != 0) + 1]
+    return line[starts], np.diff(np.r_[starts, len(line)])
+
+
+def compiled(t, extra=None):
+    spec = mujoco.MjSpec()
+    t.add_to_spec(spec)
+    if extra is not None:
+        extra(spec)
+    m = spec.compile()
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    return m, d
+
+
+def ray_heights(m, d, x, y, top):
+    gid, out = np.zeros(1, np.int32), []
+    for xi, yi in zip(x, y):
+        dist = mujoco.mj_ray(m, d, np.array([xi, yi, top]), np.array([0.0, 0.0, -1.0]),
+                             GROUPS_0_TO_2, 1, -1, gid)
+        assert dist >= 0 and gid[0] == 0, (xi, yi)
+        out.append(top - dist)
+    return np.array(out)
+
+
+def probe_points(t, rng, n_uniform=200, n_edge=100):
+    """Uniform points over the grid plus points inside cells whose corners differ."""
+    hs, (x0, y0) = t.horizontal_scale, t.corner
+    nx, ny = t.heights.shape
+    x = rng.uniform(x0, x0 + (nx - 1) * hs, n_uniform)
+    y = rng.uniform(y0, y0 + (ny - 1) * hs, n_uniform)
+    h = t.heights
+    corners = np.stack([h[:-1, :-1], h[1:, :-1], h[:-1, 1:], h[1:, 1:]])
+    ci, cj = np.nonzero(corners.max(0) - corners.min(0) > 1e-3)
+    pick = rng.integers(0, len(ci), n_edge)
+    xe = x0 + (ci[pick] + rng.uniform(0, 1, n_edge)) * hs
+    ye = y0 + (cj[pick] + rng.uniform(0, 1, n_edge)) * hs
+    return np.r_[x, xe], np.r_[y, ye], n_uniform
+
+
+def test_defaults_shape_and_frame():
+    t = make_terrain("flat")
+    assert t.heights.shape == (901, 421) and t.heights.dtype == np.float32
+    assert not t.heights.any() and t.corner == (-5.0, -5.0)
+    assert np.allclose(t.difficulties, np.arange(10) / 10)
+    r, c = np.meshgrid(np.arange(10), np.arange(4), indexing="ij")
+    assert np.allclose(t.origins[..., 0], (r + 0.5) * 8) and np.allclose(t.origins[..., 1], (c + 0.5) * 8)
+    assert not t.origins[..., 2].any()
+    m, _ = compiled(t)
+    assert (m.hfield_nrow[0], m.hfield_ncol[0]) == (421, 901)
+    assert np.allclose(m.hfield_size[0, :2], [45.0, 21.0]) and np.allclose(m.geom_pos[0, :2], [40, 16])
+    assert np.allclose(m.geom_friction[0, 0], 1.0)
+    assert (m.geom_contype[0], m.geom_conaffinity[0]) == (1, 2)       # robot geoms are 2 / 1
+
+
+@pytest.mark.parametrize("name", TERRAINS)
+def test_platform_flat_and_origin_z(name):
+    t = make_terrain(name, num_rows=4, num_cols=2, difficulties=[0, 0.3, 0.6, 0.9], seed=3)
+    hs, (x0, y0) = t.horizontal_scale, t.corner
+    gx = x0 + np.arange(t.heights.shape[0]) * hs
+    gy = y0 + np.arange(t.heights.shape[1]) * hs
+    for r in range(4):
+        for c in range(2):
+            ox, oy, oz = t.origins[r, c]
+            inside = (np.abs(gx - ox)[:, None] <= 1.5 + 1e-6) & (np.abs(gy - oy)[None, :] <= 1.5 + 1e-6)
+            assert inside.sum() == 31 * 31
+            assert np.ptp(t.heights[inside]) == 0 and t.heights[inside][0] == np.float32(oz)
+            assert t.tile_of(ox, oy) == (r, c)
+            px, py = ox + np.linspace(-1.5, 1.5, 7), oy + np.linspace(1.5, -1.5, 7)
+            assert np.allclose(t.height_at(px, py), oz, atol=1e-7)
+
+
+@pytest.mark.parametrize("name,sign", [("slope", 1), ("slope_down", -1)])
+def test_slope_gradient(name, sign):
+    d = np.array([0.0, 0.25, 0.5, 1.0])
+    t = make_terrain(name, num_rows=4, num_cols=1, difficulties=d)
+    for r in range(4):
+        b = tile_block(t, r, 0).astype(np.float64)
+        for line in (b[40:, 40], b[40:, 50], b[40::-1, 40], b[40, 40:]):   # out of the platform
+            grad = np.diff(line[15:]) / 0.1                      # platform edge -> tile edge
+            assert np.allclose(grad, sign * 0.4 * d[r], atol=1e-5)
+            assert np.all(line[:16] == line[0]) and line[-1] == 0
+        assert t.origins[r, 0, 2] == (b.min() if sign > 0 else b.max())
+        assert np.all(b[0] == 0) and np.all(b[:, 0] == 0) and np.all(b[-1] == 0)
+
+
+def test_rough_noise_bound():
+    d = [0.0, 0.5, 0.9]
+    rough = make_terrain("rough", num_rows=3, num_cols=3, difficulties=d, seed=7)
+    slope = make_terrain("slope", num_rows=3, num_cols=3, difficulties=d, seed=7)
+    noise = rough.heights.astype(np.float64) - slope.heights
+    assert np.abs(noise).max() <= 0.05 + 1e-6
+    assert noise.max() > 0.04 and noise.min() < -0.04
+    assert not np.array_equal(tile_block(rough, 1, 0), tile_block(rough, 1, 1))   # replicas differ
+
+
+@pytest.mark.parametrize("hs,tread", [(0.1, 3), (0.01, 31)])
+@pytest.mark.parametrize("name,sign", [("stairs_up", 1), ("stairs_down", -1)])
+def test_stairs_geometry(name, sign, hs, tread):
+    d = np.array([0.2, 0.7])
+    t = make_terrain(name, num_rows=2, num_cols=1, border=1.0, horizontal_scale=hs, difficulties=d)
+    n, half = round(8 / hs), round(1.5 / hs)
+    for r in range(2):
+        b = tile_block(t, r, 0).astype(np.float64)
+        for line in (b[n // 2:, n // 2], b[n // 2::-1, n // 2], b[n // 2, n // 2:]):
+            values, lengths = runs(line)
+            assert lengths[0] == half + 1                        # platform, centre to its edge
+            assert np.all(lengths[1:-1] == tread) and lengths[-1] >= tread
+            assert np.allclose(np.diff(values), sign * (0.05 + 0.18 * d[r]), atol=1e-5)
+            assert values[-1] == 0 and len(values) - 1 == (n // 2 - half) // tread
+        assert t.origins[r, 0, 2] == (b.min() if sign > 0 else b.max())
+
+
+def test_stepping_stones_geometry():
+    hs, d = 0.025, [0.0, 0.5]
+    t = make_terrain("stepping_stones", num_rows=2, num_cols=1, border=1.0,
+                     horizontal_scale=hs, difficulties=d, seed=1)
+    expected = {0: (63, 2), 1: (33, 4)}           # 1.5(1.05 - d) / hs, gap (0.05 | 0.1) / hs
+    n, half = 320, 80                             # 4 m platform on stepping stones
+    for r in range(2):
+        b = tile_block(t, r, 0).astype(np.float64)
+        assert set(np.unique(b)) == {0.0, -1.0}
+        stone_runs, hole_runs = [], []
+        for block in (b[:n, :n], b[:n, :n].T):        # the tile's own samples
+            for j in np.flatnonzero(np.abs(np.arange(n) - n // 2) > half):   # lines off the platform
+                values, lengths = runs(block[:, j])
+                values, lengths = values[1:-1], lengths[1:-1]          # drop the partial ends
+                stone_runs += list(lengths[values == 0])
+                hole_runs += list(lengths[values < 0])
+        assert len(stone_runs) > 10 and set(stone_runs) == {expected[r][0]}
+        assert set(hole_runs) == {expected[r][1]}
+
+
+def test_pure_and_deterministic():
+    kw = dict(num_rows=3, num_cols=2)
+    for name in TERRAINS:
+        a, b = make_terrain(name, seed=5, **kw), make_terrain(name, seed=5, **kw)
+        assert np.array_equal(a.heights, b.heights) and np.array_equal(a.origins, b.origins)
+        other = make_terrain(name, seed=6, **kw)
+        changes = name in ("rough", "stepping_stones")
+        assert np.array_equal(a.heights, other.heights) != changes, name
+    assert not make_terrain("rough").heights.flags.writeable
+
+
+@pytest.mark.parametrize("name", ["rough", "stairs_up", "stairs_down", "stepping_stones", "slope"])
+def test_height_at_matches_mujoco_rays(name):
+    t = make_terrain(name, num_rows=3, num_cols=2, seed=2, difficulties=[0.3, 0.6, 0.9])
+    m, d = compiled(t)
+    x, y, n_uniform = probe_points(t, np.random.default_rng(0))
+    ray = ray_heights(m, d, x, y, top=float(t.heights.max()) + 1.0)
+    assert np.abs(t.height_at(x, y) - ray).max() < 1e-5
+    if name != "slope":   # on step/hole edges the cell's diagonal matters: bilinear is off
+        hs, (x0, y0) = t.horizontal_scale, t.corner
+        gx, gy = (x[n_uniform:] - x0) / hs, (y[n_uniform:] - y0) / hs
+        i, j = np.floor(gx).astype(int), np.floor(gy).astype(int)
+        u, v, h = gx - i, gy - j, t.heights.astype(np.float64)
+        bilinear = ((1 - u) * (1 - v) * h[i, j] + u * (1 - v) * h[i + 1, j]
+                    + (1 - u) * v * h[i, j + 1] + u * v * h[i + 1, j + 1])
+        assert np.abs(bilinear - ray[n_uniform:]).max() > 1e-3
+
+
+def test_height_at_matches_mujoco_collision():
+    t = make_terrain("stairs_up", num_rows=3, num_cols=1, difficulties=[0.3, 0.6, 0.9])
+    rng, radius, gap = np.random.default_rng(1), 0.005, 0.003
+    x, y, _ = probe_points(t, rng, n_uniform=0, n_edge=400)
+    hs, (x0, y0) = t.horizontal_scale, t.corner
+    u, v = ((x - x0) / hs) % 1, ((y - y0) / hs) % 1
+    keep = (np.minimum(u, v) > 0.2) & (np.maximum(u, v) < 0.8) & (np.abs(u - v) > 0.2)
+    x, y = x[keep][:30], y[keep][:30]           # well inside one triangle each
+    e = 1e-6
+    gxy = np.stack([t.height_at(x + e, y) - t.height_at(x - e, y),
+                    t.height_at(x, y + e) - t.height_at(x, y - e)]) / (2 * e)
+    cos = 1 / np.sqrt(1 + (gxy ** 2).sum(0))
+    z = t.height_at(x, y) + (radius + gap) / cos   # sphere centre `gap` above the plane
+
+    def spheres(spec):
+        for k in range(len(x)):
+            body = spec.worldbody.add_body(pos=[x[k], y[k], z[k]])
+            body.add_freejoint()
+            body.add_geom(
+                type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[radius, 0, 0], margin=0.01)
+    m, d = compiled(t, spheres)
+    dist = np.full(len(x), np.inf)
+    for con in d.contact[:d.ncon]:
+        k = max(con.geom) - 1
+        dist[k] = min(dist[k], con.dist)
+    assert np.allclose(dist, gap, atol=1e-4)
+
+
+def test_write_hfield_replaces_terrain():
+    kw = dict(num_rows=3, num_cols=2, difficulties=[0.3, 0.6, 0.9])
+    new = make_terrain("stairs_down", **kw)
+    summit = new.origins[2, 0]                   # 1.7 m up, far above the rough hfield
+
+    def sphere(spec):
+        body = spec.worldbody.add_body(pos=summit + [0, 0, 0.004])
+        body.add_freejoint()
+        body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.005, 0, 0], group=3)
+    m, d = compiled(make_terrain("rough", **kw), sphere)
+    assert d.ncon == 0
+    new.write_hfield(m)
+    mujoco.mj_forward(m, d)
+    assert d.ncon > 0 and np.allclose([c.dist for c in d.contact[:d.ncon]], -0.001, atol=1e-6)
+    fresh, _ = compiled(new)                     # what the compiler makes of the new terrain
+    assert np.allclose(m.hfield_data, fresh.hfield_data, atol=1e-6)
+    for field in ("hfield_size", "geom_pos", "geom_aabb", "geom_rbound"):   # geom 0: the terrain
+        assert np.allclose(getattr(m, field)[0], getattr(fresh, field)[0], atol=1e-6), field
+    x, y, _ = probe_points(new, np.random.default_rng(3))
+    ray = ray_heights(m, d, x, y, top=float(new.heights.max()) + 1.0)
+    assert np.abs(new.height_at(x, y) - ray).max() < 1e-5
+    with pytest.raises(ValueError):
+        make_terrain("flat", num_rows=2, num_cols=2).write_hfield(m)
+    with pytest.raises(ValueError):
+        new.write_hfield(m, name="nope")
+
+
+def test_height_at_shapes_outside_and_tile_of():
+    t = make_terrain("slope", num_rows=2, num_cols=2)
+    x = np.random.default_rng(0).uniform(-10, 30, (2, 3, 4))
+    assert t.height_at(x, 3.0).shape == (2, 3, 4) and t.height_at(4.0, 4.0).shape == ()
+    assert np.all(t.height_at([-100, 100, 8.0], [8.0, 8.0, -50]) == 0)
+    rows, cols = t.tile_of([-3, 0.1, 8.5, 99], [5, 5, -2, 15.9])
+    assert rows.tolist() == [0, 0, 1, 1] and cols.tolist() == [0, 0, 0, 1]
+
+
+def test_invalid_arguments():
+    with pytest.raises(ValueError) as err:
+        make_terrain("lava")
+    assert all(name in str(err.value) for name in TERRAINS)
+    bad = [dict(num_rows=0), dict(num_cols=-1), dict(num_rows=2.5), dict(seed=-1),
+           dict(horizontal_scale=0), dict(border=-1.0), dict(tile_size=8.05),
+           dict(tile_size=3.0), dict(difficulties=[0.1, 0.2]), dict(num_rows=2, difficulties=[0, 1.5])]
+    for kw in bad:
+        with pytest.raises(ValueError):
+            make_terrain("stairs_up", **kw)
