@@ -154,21 +154,21 @@ class ECIMConfig:
     """largest entropy coefficient."""
     beta_min: float = 0.001
     """smallest entropy coefficient (decay schedule)."""
-    tau: int = 100
+    tau: int = 200
     """moving-average window of completed-episode returns, eq. (5)."""
     R_max: float = 0.0
     """maximum discounted episode return; 0 = derive from the reward scales."""
     lambda_T: float = 0.01
     """weight of the temporal smoothness loss L_T, eq. (10)."""
-    lambda_S: float = 0.01
+    lambda_S: float = 0.05
     """weight of the spatial smoothness loss L_S, eq. (10)."""
     sigma: float = 0.05
     """std of the observation perturbation of L_S, in observation units."""
-    eta_icm: float = 0.002
+    eta_icm: float = 0.02
     """ICM reward weight, eq. (11)."""
-    eta_rnd: float = 0.002
+    eta_rnd: float = 0.02
     """RND reward weight, eq. (12)."""
-    eta_cnt: float = 0.002
+    eta_cnt: float = 0.005
     """pseudo-count reward weight, eq. (14)."""
     pseudo_count_form: str = "bellemare"
     """eq. (13): "bellemare" (Bellemare et al. 2016) or "paper" (as printed)."""

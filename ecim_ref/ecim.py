@@ -130,7 +130,8 @@ class Objective:
             return {}
         s, s_next = storage.obs[..., self.idx], storage.next_obs[..., self.idx]
         return self.imdeem.update(s.flatten(0, 1), storage.actions.flatten(0, 1), s_next.flatten(0, 1),
-                                  generator=self.generator, epochs=self.cfg.intrinsic_epochs)
+                                  dones=storage.dones.flatten(0, 1), generator=self.generator,
+                                  epochs=self.cfg.intrinsic_epochs)
 
     # ---- checkpoints --------------------------------------------------------
     def state_dict(self) -> dict:

@@ -50,9 +50,10 @@ What the paper leaves open and what we chose
 * Defaults (used by `AdaptiveEntropy`): beta_max = 0.02 (twice PPO's 0.01, so
   the decay schedule crosses PPO's constant at R_t = R_max / 2), beta_min =
   0.001 (keeps the Gaussian's std from collapsing), tau = 200 episodes (with
-  2048 environments and 1000-step episodes about 50 episodes complete per
-  24-step PPO iteration, so the window spans a few iterations).  The paper
-  says only that {beta_max, tau} were found by grid search.
+  2048-4096 environments and 1000-step episodes, 50-100 episodes end per
+  24-step PPO iteration, so the window spans 2-4 iterations; early on, when
+  falls end episodes quickly, it spans less).  The paper says only that
+  {beta_max, tau} were found by grid search.
 * Sign convention.  Eq. (4) writes L^PPO = L^CLP + c1 L^VF, mixing an objective
   to maximise with a loss to minimise.  We treat every term as a loss to
   minimise; `entropy_term` returns -beta_t * mean(H), which, when minimised,

@@ -255,6 +255,7 @@ class AnymalEnv:
         self.episode_return += rewards
         for k, v in terms.items():
             self.episode_sums[k] += v
+        info = self._info(st, terms, time_outs, unstable)
         self.last_dof_vel[:] = st["dof_vel"]
         self.last_base_vel[:] = st["base_vel_w"]
         # heading command and command resampling (legged_gym's post-physics order)
@@ -264,7 +265,6 @@ class AnymalEnv:
             self.commands[:, 2] = np.clip(0.5 * wrap_angle(self.commands[:, 3] - st["yaw"]), -1.0, 1.0)
         next_obs = self._observe(st)
         next_obs[unstable] = 0.0
-        info = self._info(st, terms, time_outs, unstable)
         ids = np.flatnonzero(dones)
         if ids.size:
             info["episode"] = self._finish_episodes(ids, st)

@@ -18,8 +18,10 @@ What the paper leaves open and what we chose
 --------------------------------------------
 * ICM (Pathak et al. 2017) with continuous actions: g regresses a_t (MSE);
   loss (1 - beta) L_inv + beta L_fwd, beta = 0.2; L_fwd = 0.5 mean((f -
-  phi(s'))^2) with phi(s') detached.  On a done step s_{t+1} is the next
-  episode's first observation: r^icm = 0 there and the pair is not trained on.
+  phi(s'))^2) with phi(s') detached.  On a done step s_{t+1} is either the
+  next episode's first observation (what legged_gym's step returns) or the
+  terminal state; either way r^icm = 0 there (no curiosity bonus for
+  falling) and the pair is not trained on.
 * RND (Burda et al. 2018): fixed random target, predictor one layer deeper,
   inputs whitened by a running mean/std and clipped to +-5, error divided by
   the running std of a per-env discounted sum of intrinsic rewards.  That sum
@@ -222,7 +224,7 @@ class ICM(_Learned):
 
     @torch.no_grad()
     def error(self, s, a, s_next) -> torch.Tensor:
-        """||phi(s') - f_psi(phi(s), a)||^2 over the features; shape = leading dims."""
+        """The norm of eq. (11): ||phi(s') - f_psi(phi(s), a)||^2 over features; shape = leading dims."""
         f = self.nets["fwd"](torch.cat([self.nets["phi"](s), a], -1))
         return ((self.nets["phi"](s_next) - f) ** 2).sum(-1)
 
@@ -269,7 +271,7 @@ class RND(_Learned):
 
     @torch.no_grad()
     def error(self, s) -> torch.Tensor:
-        """||f_tgt(s) - f_pred(s)||^2 on the normalised s; shape = leading dims."""
+        """The norm of eq. (12): ||f_tgt(s) - f_pred(s)||^2 on the normalised s; shape = leading dims."""
         return self._sq_error(s)
 
     def reward(self, s) -> torch.Tensor:
@@ -291,7 +293,7 @@ class RND(_Learned):
         if update_obs_stats:
             self.obs_rms.update(s)
         total = 0.0
-        for idx in _batches(s.shape[0], num_steps, batch_size, generator, s.device):
+        for idx in (_batches(s.shape[0], num_steps, batch_size, generator, s.device) if len(s) else ()):
             loss = self._sq_error(s[idx]).mean() / self.embed_dim  # MSE(f_pred, f_tgt)
             self._step(loss)
             total += float(loss.detach()) / num_steps
@@ -340,7 +342,7 @@ class PseudoCount(_Keyed):
         return (bits << torch.arange(self.num_bits, device=s.device)).sum(-1).reshape(s.shape[:-1])
 
     def density(self, s) -> tuple[torch.Tensor, torch.Tensor]:
-        """rho(x) = N(x)/n and rho'(x) = (N(x)+1)/(n+1), float64 (rho = 0 while n = 0)."""
+        """Eq. (13)'s rho(x) = N(x)/n and rho'(x) = (N(x)+1)/(n+1), float64 (rho = 0 while n = 0)."""
         N = self.counts[self.codes(s)].double()
         return N / max(self.n, 1), (N + 1) / (self.n + 1)
 
@@ -403,7 +405,9 @@ class IMDEEM:
         return self
 
     def rewards(self, s, a, s_next, dones) -> dict:
-        """s, s_next: [T, N, D]; a: [T, N, A]; dones: [T, N] -> r_icm, r_rnd, r_cnt, r_int [T, N].
+        """Eqs (11), (12), (14) and the intrinsic part of eq. (15) on a [T, N] rollout.
+
+        s, s_next: [T, N, D]; a: [T, N, A]; dones: [T, N] -> r_icm, r_rnd, r_cnt, r_int [T, N].
 
         Updates the reward normalisers (and seeds RND's observation statistics
         from this batch while they are empty); counts are not changed.
@@ -411,7 +415,7 @@ class IMDEEM:
         zeros = torch.zeros(dones.shape, dtype=s.dtype, device=s.device)
         out = {"r_icm": zeros, "r_rnd": zeros, "r_cnt": zeros}
         if self.icm is not None:
-            e = self.icm.error(s, a, s_next) * (~dones.bool()).to(s.dtype)  # no target across a reset
+            e = self.icm.error(s, a, s_next) * (~dones.bool()).to(s.dtype)  # 0 on done steps
             e = self.icm_normaliser(e, dones) if self.normalise_icm else e
             out["r_icm"] = self.icm.eta_icm * e  # eq. (11), normalised
         if self.rnd is not None:

@@ -18,15 +18,16 @@ Key equations
 What the paper leaves open and what we chose
 --------------------------------------------
 * pi_theta(s) for a stochastic Gaussian policy: we use the policy *mean*
-  mu_theta(s) (as CAPS does), not a sampled action; sampling noise would make
-  the penalty mostly measure the exploration std.  The std is regularised by
-  the entropy term of eq. (7) instead.
+  mu_theta(s) (CAPS regularises the actor's deterministic output), not a
+  sampled action, whose noise would make the penalty mostly measure the
+  exploration std; the std is governed by the entropy term of eq. (7).
 * ||.||^2 is the squared L2 norm summed over the 12 action dimensions,
   averaged over samples.  (CAPS uses the unsquared Euclidean distance; the
   paper prints a square, which we keep.)
-* Eq. (8) across episode boundaries: in legged_gym the observation returned on
-  a reset step belongs to the new episode, so (s_t, s_{t+1}) pairs with
-  done_t = 1 are not consecutive states and are masked out (`pair_valid`).
+* Eq. (8) across episode boundaries: the observation legged_gym returns on a
+  reset step belongs to the new episode, so such (s_t, s_{t+1}) pairs are not
+  consecutive states and must be masked out (`pair_valid`); a caller that
+  stores the true terminal observation may keep them (ours masks done pairs).
   With no valid pair in a batch, L_T = 0 with the autograd graph intact.
   PPO shuffles transitions into mini-batches, so s_{t+1} must be stored with
   each transition (batch["next_obs"]).
@@ -45,8 +46,7 @@ What the paper leaves open and what we chose
     joint positions, 0.075 on joint velocities, 0.05 on angular velocity and
     gravity, 0.2 on linear velocity), so L_S asks the mean action to be
     insensitive at the scale of sensor noise, not to ignore real state
-    changes.  CAPS likewise perturbs with a small sigma relative to the
-    normalised state range.
+    changes.  CAPS likewise draws s' close to s, with a small per-task sigma.
   - lambda_T = 0.01: a trotting gait changes each joint target by about
     A * 2 pi f dt ~ 1 * 2 pi * 1.5 Hz * 0.02 s ~ 0.2 per policy step (actions
     are O(1), 12 joints), so L_T ~ 0.1-0.4 for a *good* gait; lambda_T = 0.01
@@ -59,8 +59,7 @@ What the paper leaves open and what we chose
   - lambda_S = 0.05: a trained locomotion policy has ||d mu / d s||_F^2 of
     order 10-100 (O(1) action changes per O(1) observation change), so L_S ~
     sigma^2 * (10..100) ~ 0.025-0.25 at sigma = 0.05; lambda_S = 0.05 puts
-    lambda_S L_S in the same 0.001-0.01 band as the temporal term (CAPS also
-    weights the spatial term at least as heavily as the temporal one).  At
+    lambda_S L_S in the same 0.001-0.01 band as the temporal term.  At
     initialisation, an rsl_rl-sized MLP gives L_S ~ 2e-4, i.e. MCRF is
     negligible early and grows only as the policy sharpens.
 
@@ -153,6 +152,7 @@ class MCRF:
 
     def __call__(self, policy_mean: PolicyMean, batch: Mapping[str, torch.Tensor],
                  generator: torch.Generator | int) -> tuple[torch.Tensor, dict]:
+        """Eq. (10) from eqs (8) and (9) on one mini-batch; mu(s_t) is evaluated once and shared."""
         obs = batch["obs"]
         mu_s = policy_mean(obs)  # shared mu(s_t) for eqs (8) and (9)
         zero = mu_s.sum() * 0.0  # keeps the graph when a term is switched off

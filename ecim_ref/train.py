@@ -156,7 +156,7 @@ class Trainer:
             extra_loss=self.objective.extra_loss)
         row.update(stats)
         row["explained_variance"] = explained_variance(st.values.flatten(), st.returns.flatten())
-        row["action_std"] = float(self.ac.std.mean())
+        row["action_std"] = float(self.ac.std.detach().mean())
         row.update(self.objective.after_update(st))
         return row
 

@@ -1,0 +1,118 @@
+"""The shared training loop: determinism, resume, checkpoints, the CLI and every variant."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from ecim_ref import config as C
+from ecim_ref.evaluate import make_evaluator
+from ecim_ref.train import CHECKPOINT, METRICS, CheckpointError, load_checkpoint, train
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _cfg(variant="ppo", terrain="flat", seed=1):
+    return C.TrainConfig(variant=variant, terrain=terrain, budget="smoke", seed=seed, nthread=1, torch_threads=1)
+
+
+def _same(a, b, path="") -> None:
+    """Recursive exact equality of checkpoint contents (tensors, arrays, dicts, lists)."""
+    if isinstance(a, dict):
+        assert set(a) == set(b), path
+        for k in a:
+            if k != "timing":  # wall-clock figures are kept apart on purpose
+                _same(a[k], b[k], f"{path}.{k}")
+    elif isinstance(a, (list, tuple)):
+        assert len(a) == len(b), path
+        for i, (x, y) in enumerate(zip(a, b)):
+            _same(x, y, f"{path}[{i}]")
+    elif torch.is_tensor(a):
+        assert torch.equal(a, b), path
+    elif isinstance(a, np.ndarray):
+        assert np.array_equal(a, b), path
+    elif isinstance(a, float) and np.isnan(a):
+        assert np.isnan(b), path
+    else:
+        assert a == b, path
+
+
+def test_same_seed_gives_identical_logs_and_checkpoints(tmp_path):
+    ev = make_evaluator()
+    train(_cfg("ecim", "rough"), tmp_path / "a", progress=False, evaluator=ev)
+    train(_cfg("ecim", "rough"), tmp_path / "b", progress=False, evaluator=ev)
+    assert (tmp_path / "a" / METRICS).read_text() == (tmp_path / "b" / METRICS).read_text()
+    assert (tmp_path / "a" / "eval.csv").read_text() == (tmp_path / "b" / "eval.csv").read_text()
+    _same(load_checkpoint(tmp_path / "a" / CHECKPOINT), load_checkpoint(tmp_path / "b" / CHECKPOINT))
+    train(_cfg("ecim", "rough", seed=2), tmp_path / "c", progress=False)
+    assert (tmp_path / "a" / METRICS).read_text() != (tmp_path / "c" / METRICS).read_text()
+
+
+@pytest.mark.parametrize("variant", ["ppo", "ecim"])
+def test_interrupted_and_resumed_run_equals_an_uninterrupted_one(tmp_path, variant):
+    full = train(_cfg(variant, "rough"), tmp_path / "full", progress=False)
+    part = train(_cfg(variant, "rough"), tmp_path / "part", progress=False, stop_after=1)
+    assert part.iteration == 1
+    resumed = train(_cfg(variant, "rough"), tmp_path / "part", resume=True, progress=False)
+    assert resumed.iteration == full.iteration == C.BUDGETS["smoke"].iterations
+    assert (tmp_path / "full" / METRICS).read_text() == (tmp_path / "part" / METRICS).read_text()
+    _same(load_checkpoint(tmp_path / "full" / CHECKPOINT), load_checkpoint(tmp_path / "part" / CHECKPOINT))
+
+
+@pytest.mark.parametrize("variant", C.VARIANTS)
+def test_smoke_run_of_every_variant_logs_its_modules(tmp_path, variant):
+    tr = train(_cfg(variant, "stairs_up"), tmp_path, progress=False)
+    header = (tmp_path / METRICS).read_text().splitlines()[0].split(",")
+    assert tr.iteration == 3 and {"surrogate_loss", "value_loss", "kl", "entropy", "beta_t"} <= set(header)
+    cfg = C.variant_config(variant)
+    assert ("L_T" in header) == bool(cfg and cfg.use_mcrf)
+    assert ("r_rnd_mean" in header) == bool(cfg and cfg.use_imdeem)
+    assert ("R_t" in header) == bool(cfg and cfg.use_aecpom)
+
+
+def test_missing_and_corrupt_checkpoints_get_clear_errors(tmp_path):
+    with pytest.raises(CheckpointError, match="no checkpoint"):
+        load_checkpoint(tmp_path / "nope.pt")
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a checkpoint")
+    with pytest.raises(CheckpointError, match="cannot read"):
+        load_checkpoint(bad)
+
+
+def _cli(*args, cwd=ROOT):
+    return subprocess.run([sys.executable, "-m", "ecim_ref", *args], capture_output=True, text=True, cwd=cwd,
+                          timeout=300)
+
+
+def test_cli_help_lists_the_subcommands():
+    r = _cli("--help")
+    assert r.returncode == 0
+    for sub in ("train", "evaluate", "bench", "audit"):
+        assert sub in r.stdout
+
+
+def test_cli_errors_are_one_line_and_non_zero(tmp_path):
+    r = _cli("train", "--variant", "sac", "--budget", "smoke", "--out", str(tmp_path / "x"))
+    assert r.returncode != 0 and "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and "ecim_minus_mcrf" in r.stderr
+    r = _cli("evaluate", str(tmp_path / "missing.pt"))
+    assert r.returncode != 0 and "Traceback" not in r.stderr and "no checkpoint" in r.stderr
+    r = _cli("train", "--terrain", "lava", "--budget", "smoke", "--out", str(tmp_path / "y"))
+    assert r.returncode != 0 and "Traceback" not in r.stderr and "stepping_stones" in r.stderr
+    assert not (tmp_path / "y" / CHECKPOINT).exists()
+
+
+def test_cli_train_then_evaluate(tmp_path):
+    out = tmp_path / "run"
+    r = _cli("train", "--variant", "ppo", "--terrain", "flat", "--budget", "smoke", "--out", str(out),
+             "--nthread", "1", "--torch-threads", "1", "--no-progress")
+    assert r.returncode == 0, r.stderr
+    for f in ("config.json", "metrics.csv", "timing.csv", "eval.csv", "checkpoint.pt"):
+        assert (out / f).is_file()
+    r = _cli("evaluate", str(out / CHECKPOINT), "--command", "1.0,0,0", "--command", "0,0,1", "--seconds", "0.5")
+    assert r.returncode == 0, r.stderr
+    lines = [l for l in r.stdout.splitlines() if l.startswith("command")]
+    assert len(lines) == 2 and "distance" in lines[0] and "falls" in lines[0]
