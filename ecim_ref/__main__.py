@@ -1,4 +1,4 @@
-"""Command line: `python -m ecim_ref {train,evaluate,bench,audit} ...`."""
+"""Command line: `python -m ecim_ref {train,evaluate,bench,audit,sweep} ...`."""
 
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ def _floats(text: str) -> list[float]:
 def build_parser() -> argparse.ArgumentParser:
     from .config import BUDGETS, VARIANTS
     p = argparse.ArgumentParser(prog="python -m ecim_ref", description=__doc__)
-    sub = p.add_subparsers(dest="cmd", required=True, metavar="{train,evaluate,bench,audit}")
+    sub = p.add_subparsers(dest="cmd", required=True, metavar="{train,evaluate,bench,audit,sweep}")
 
     t = sub.add_parser("train", help="train one variant on one terrain")
     t.add_argument("--variant", default="ppo", help=f"one of {', '.join(VARIANTS)}")
@@ -60,6 +60,17 @@ def build_parser() -> argparse.ArgumentParser:
 
     a = sub.add_parser("audit", help="recompute the paper's derived numbers from its own tables")
     a.add_argument("--out", type=Path)
+
+    s = sub.add_parser("sweep", help="grid search over ECIM's unpublished hyper-parameters (Sec. 3.4)")
+    s.add_argument("--terrain", default="rough")
+    s.add_argument("--budget", default="quick")
+    s.add_argument("--iterations", type=int, default=0)
+    s.add_argument("--num-envs", type=int, default=0)
+    s.add_argument("--seed", type=int, default=1)
+    s.add_argument("--grid", action="append", default=[],
+                   help="NAME=V1,V2,... for beta_max, tau, eta (all three etas), lambda (both), sigma; repeatable")
+    s.add_argument("--out", type=Path, required=True)
+    s.add_argument("--nthread", type=int, default=2)
     return p
 
 
@@ -117,11 +128,18 @@ def cmd_audit(args) -> int:
     return audit_main(["--out", str(args.out)] if args.out else [])
 
 
+def cmd_sweep(args) -> int:
+    from .sweep import run_sweep
+    run_sweep(args)
+    return 0
+
+
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     from .train import CheckpointError
     try:
-        return {"train": cmd_train, "evaluate": cmd_evaluate, "bench": cmd_bench, "audit": cmd_audit}[args.cmd](args)
+        return {"train": cmd_train, "evaluate": cmd_evaluate, "bench": cmd_bench, "audit": cmd_audit,
+                "sweep": cmd_sweep}[args.cmd](args)
     except (ValueError, CheckpointError, FileNotFoundError, PermissionError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

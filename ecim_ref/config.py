@@ -164,6 +164,8 @@ class ECIMConfig:
     """weight of the spatial smoothness loss L_S, eq. (10)."""
     sigma: float = 0.05
     """std of the observation perturbation of L_S, in observation units."""
+    mcrf_subsample: float = 0.25
+    """fraction of each minibatch on which L_T and L_S are estimated (cost control)."""
     eta_icm: float = 0.02
     """ICM reward weight, eq. (11)."""
     eta_rnd: float = 0.02

@@ -81,7 +81,7 @@ class Objective:
             self.aecpom = AdaptiveEntropy(cfg.entropy_schedule, cfg.beta_max, cfg.beta_min, cfg.tau, R_max,
                                           beta_const=ppo_cfg.entropy_coef)
         if cfg.use_mcrf:
-            self.mcrf = MCRF(cfg.lambda_T, cfg.lambda_S, cfg.sigma)
+            self.mcrf = MCRF(cfg.lambda_T, cfg.lambda_S, cfg.sigma, cfg.mcrf_subsample)
         if cfg.use_imdeem:
             self.idx = torch.tensor(NOVELTY_STATES[cfg.novelty_state], device=device)
             with torch.random.fork_rng(devices=[]):

@@ -339,7 +339,8 @@ def ppo_update(actor_critic, optimizer, storage, *, generator, num_epochs=5, num
 
     Per minibatch: loss = -L^CLIP + c1 L^VF - entropy_coef * mean H + extra,
     where entropy_coef is ECIM's beta_t and ``extra_loss(actor_critic, batch)
-    -> (tensor, dict of floats)`` adds e.g. the smoothness terms. With
+    -> (tensor, dict of floats)`` adds e.g. the smoothness terms (the batch
+    then also holds "policy_mean", the minibatch's mu_theta(s) with its graph). With
     schedule="adaptive" the learning rate follows ``adaptive_lr`` on the
     minibatch KL(old || new), set on all param groups before the step.
     ``learning_rate`` is written to the optimizer at the start (the caller
@@ -370,6 +371,7 @@ def ppo_update(actor_critic, optimizer, storage, *, generator, num_epochs=5, num
         loss = ppo_loss(surrogate, v_loss, c1) - entropy_coef * H  # L^PPO - beta_t E[H]
         extra_stats = {}
         if extra_loss is not None:
+            batch["policy_mean"] = mean  # mu_theta(s) with its graph, so extras need not recompute it
             extra, extra_stats = extra_loss(actor_critic, batch)
             loss = loss + extra
 

@@ -145,19 +145,33 @@ class MCRF:
     its hyper-parameters; state_dict() is provided for uniform checkpointing.
     """
 
-    def __init__(self, lambda_T: float = 0.01, lambda_S: float = 0.05, sigma: float = 0.05):
+    def __init__(self, lambda_T: float = 0.01, lambda_S: float = 0.05, sigma: float = 0.05,
+                 subsample: float = 1.0):
         if sigma < 0 or lambda_T < 0 or lambda_S < 0:
             raise ValueError("lambda_T, lambda_S and sigma must be non-negative")
+        if not 0.0 < subsample <= 1.0:
+            raise ValueError("subsample must be in (0, 1]")
         self.lambda_T, self.lambda_S, self.sigma = float(lambda_T), float(lambda_S), float(sigma)
+        self.subsample = float(subsample)
 
     def __call__(self, policy_mean: PolicyMean, batch: Mapping[str, torch.Tensor],
                  generator: torch.Generator | int) -> tuple[torch.Tensor, dict]:
-        """Eq. (10) from eqs (8) and (9) on one mini-batch; mu(s_t) is evaluated once and shared."""
-        obs = batch["obs"]
-        mu_s = policy_mean(obs)  # shared mu(s_t) for eqs (8) and (9)
+        """Eq. (10) from eqs (8) and (9) on one mini-batch; mu(s_t) is evaluated once and shared.
+
+        L_T and L_S are expectations over the data: with subsample < 1 they are
+        estimated on the first fraction of the (already shuffled) mini-batch,
+        which cuts their cost (two extra actor passes) in proportion. A
+        "policy_mean" entry of the batch (mu(s_t) with its graph, from the PPO
+        pass) is reused instead of evaluating mu(s_t) again.
+        """
+        k = max(1, int(round(self.subsample * batch["obs"].shape[0])))
+        obs, next_obs = batch["obs"][:k], batch["next_obs"][:k]
+        valid = batch.get("pair_valid")
+        valid = None if valid is None else valid[:k]
+        mu_s = batch["policy_mean"][:k] if "policy_mean" in batch else policy_mean(obs)  # shared mu(s_t)
         zero = mu_s.sum() * 0.0  # keeps the graph when a term is switched off
         if self.lambda_T > 0:
-            L_T = temporal_loss(policy_mean, obs, batch["next_obs"], batch.get("pair_valid"), mu_s=mu_s)
+            L_T = temporal_loss(policy_mean, obs, next_obs, valid, mu_s=mu_s)
         else:
             L_T = zero
         if self.lambda_S > 0:
@@ -168,8 +182,9 @@ class MCRF:
         return loss, {"L_T": float(L_T.detach()), "L_S": float(L_S.detach())}
 
     def state_dict(self) -> dict:
-        return {"lambda_T": self.lambda_T, "lambda_S": self.lambda_S, "sigma": self.sigma}
+        return {"lambda_T": self.lambda_T, "lambda_S": self.lambda_S, "sigma": self.sigma,
+                "subsample": self.subsample}
 
     def load_state_dict(self, state: dict) -> None:
         self.lambda_T, self.lambda_S = float(state["lambda_T"]), float(state["lambda_S"])
-        self.sigma = float(state["sigma"])
+        self.sigma, self.subsample = float(state["sigma"]), float(state.get("subsample", 1.0))

@@ -155,4 +155,19 @@ def test_eq10_weighted_sum_and_mcrf():
     off = MCRF(lambda_T=0.0, lambda_S=0.0, sigma=0.2)
     loss0, logs0 = off(mu, {"obs": s, "next_obs": s2, "pair_valid": valid}, 0)
     assert loss0.item() == 0.0 and loss0.requires_grad and logs0 == {"L_T": 0.0, "L_S": 0.0}
-    assert MCRF().state_dict() == {"lambda_T": 0.01, "lambda_S": 0.05, "sigma": 0.05}
+    assert MCRF().state_dict() == {"lambda_T": 0.01, "lambda_S": 0.05, "sigma": 0.05, "subsample": 1.0}
+
+
+def test_mcrf_subsample_estimates_on_the_first_fraction_and_reuses_the_ppo_mean():
+    mu, W, _ = linear_policy()
+    s, s2 = batch(B=10)
+    valid = torch.arange(10) % 3 != 0
+    half = MCRF(lambda_T=0.5, lambda_S=3.0, sigma=0.2, subsample=0.5)
+    calls = []
+    counted = lambda x: (calls.append(x.shape[0]), mu(x))[1]  # noqa: E731
+    b = {"obs": s, "next_obs": s2, "pair_valid": valid, "policy_mean": mu(s)}
+    _, logs = half(counted, b, torch.Generator().manual_seed(4))
+    assert logs["L_T"] == pytest.approx(temporal_loss(mu, s[:5], s2[:5], valid[:5]).item(), rel=1e-6)
+    assert logs["L_S"] == pytest.approx(spatial_loss(mu, s[:5], 0.2, torch.Generator().manual_seed(4)).item(),
+                                        rel=1e-6)
+    assert calls == [5, 5]  # mu(s_t) came from the batch; only mu(s_t+1) and mu(s') were evaluated
