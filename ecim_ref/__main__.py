@@ -1,4 +1,4 @@
-"""Command line: `python -m ecim_ref {train,evaluate,bench,audit,sweep} ...`."""
+"""Command line: `python -m ecim_ref {train,evaluate,bench,audit,sweep,plot,report,reproduce} ...`."""
 
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ def _floats(text: str) -> list[float]:
 def build_parser() -> argparse.ArgumentParser:
     from .config import BUDGETS, VARIANTS
     p = argparse.ArgumentParser(prog="python -m ecim_ref", description=__doc__)
-    sub = p.add_subparsers(dest="cmd", required=True, metavar="{train,evaluate,bench,audit,sweep}")
+    sub = p.add_subparsers(dest="cmd", required=True, metavar="{train,evaluate,bench,audit,sweep,plot,report,reproduce}")
 
     t = sub.add_parser("train", help="train one variant on one terrain")
     t.add_argument("--variant", default="ppo", help=f"one of {', '.join(VARIANTS)}")
@@ -61,6 +61,11 @@ def build_parser() -> argparse.ArgumentParser:
     a = sub.add_parser("audit", help="recompute the paper's derived numbers from its own tables")
     a.add_argument("--out", type=Path)
 
+    pl = sub.add_parser("plot", help="draw one run's learning curve as a PNG")
+    pl.add_argument("run_dir", type=Path)
+    pl.add_argument("--out", type=Path, required=True)
+    pl.add_argument("--title", default=None)
+
     s = sub.add_parser("sweep", help="grid search over ECIM's unpublished hyper-parameters (Sec. 3.4)")
     s.add_argument("--terrain", default="rough")
     s.add_argument("--budget", default="quick")
@@ -71,6 +76,17 @@ def build_parser() -> argparse.ArgumentParser:
                    help="NAME=V1,V2,... for beta_max, tau, eta (all three etas), lambda (both), sigma; repeatable")
     s.add_argument("--out", type=Path, required=True)
     s.add_argument("--nthread", type=int, default=2)
+    s.add_argument("--torch-threads", type=int, default=2)
+
+    r = sub.add_parser("report", help="the paper's Tables 2-9 and Figs. 5-9 from a results directory")
+    r.add_argument("results", type=Path, help="a folder holding runs/<variant>/<terrain>/seed<k>/")
+    r.add_argument("--out", type=Path, help="default: RESULTS/report")
+    r.add_argument("--r-star-fraction", type=float, default=0.9, help="R* = this x the best final return")
+    r.add_argument("--final-fraction", type=float, default=0.1, help="final return = mean over this last share")
+    r.add_argument("--window", type=int, default=0, help="K of eq. (22); 0: iterations // 20")
+
+    from .reproduce import add_arguments as reproduce_arguments
+    reproduce_arguments(sub.add_parser("reproduce", help="train variants x terrains x seeds, then report"))
     return p
 
 
@@ -128,10 +144,27 @@ def cmd_audit(args) -> int:
     return audit_main(["--out", str(args.out)] if args.out else [])
 
 
+def cmd_plot(args) -> int:
+    from .plot import plot_run
+    print(f"wrote {plot_run(args.run_dir, args.out, args.title)}")
+    return 0
+
+
 def cmd_sweep(args) -> int:
     from .sweep import run_sweep
     run_sweep(args)
     return 0
+
+
+def cmd_report(args) -> int:
+    from .report import build_report
+    print(build_report(args.results, args.out, args.r_star_fraction, args.final_fraction, args.window or None))
+    return 0
+
+
+def cmd_reproduce(args) -> int:
+    from .reproduce import main_args
+    return main_args(args)
 
 
 def main(argv=None) -> int:
@@ -139,7 +172,7 @@ def main(argv=None) -> int:
     from .train import CheckpointError
     try:
         return {"train": cmd_train, "evaluate": cmd_evaluate, "bench": cmd_bench, "audit": cmd_audit,
-                "sweep": cmd_sweep}[args.cmd](args)
+                "sweep": cmd_sweep, "plot": cmd_plot, "report": cmd_report, "reproduce": cmd_reproduce}[args.cmd](args)
     except (ValueError, CheckpointError, FileNotFoundError, PermissionError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -54,6 +54,17 @@ NUM_PROPRIO = 48
 NUM_SCAN = SCAN_X.size * SCAN_Y.size
 NUM_OBS = NUM_PROPRIO + NUM_SCAN
 NUM_ACTIONS = 12
+MUJOCO_WARNINGS = [0]
+"""MuJoCo warnings seen by this process: counted, never printed (an unstable
+run prints one per robot and step); `AnymalEnv.step` detects the unstable
+simulations themselves from their reset clocks."""
+
+
+def _count_warning(msg: str) -> None:
+    MUJOCO_WARNINGS[0] += 1
+
+
+mujoco.set_mju_user_warning(_count_warning)
 
 
 def load_model(terrain: "terrain_mod.Terrain") -> mujoco.MjModel:
@@ -131,8 +142,6 @@ class AnymalEnv:
         self.reward_scales = {k: getattr(cfg.rewards, k) * self.dt for k in self.reward_names}
         self._noise_vec = self._make_noise_vec()
         self.unstable_count = 0
-        self._warnings = 0
-        mujoco.set_mju_user_warning(self._on_warning)
         n = self.num_envs
         self.levels = np.zeros(n, dtype=np.int64)
         self.cols = (np.arange(n) * cfg.num_cols) // n
@@ -419,7 +428,3 @@ class AnymalEnv:
 
     def _to_torch(self, x: np.ndarray) -> torch.Tensor:
         return torch.from_numpy(np.ascontiguousarray(x, dtype=np.float32)).to(self.device)
-
-    def _on_warning(self, msg: str) -> None:
-        """MuJoCo warnings are counted, never printed (unstable runs print one per robot and step)."""
-        self._warnings += 1

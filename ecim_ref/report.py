@@ -6,8 +6,9 @@ Paper section
 Sec. 4.2 (the metrics, eqs. (17)-(26)), Sec. 4.3 (Table 2, Figs. 5-9) and
 Sec. 4.4 (Tables 3-9). The paper's own numbers come from `paper_audit`.
 Input: RESULTS_DIR/runs/<variant>/<terrain>/seed<k>/{config.json, metrics.csv,
-eval.csv}; timing.csv and checkpoints are never read, so the report is a pure
-function of those files (byte-identical for identical runs).
+eval.csv}, read by `report_runs.py`; timing.csv and checkpoints are never
+read, so the report is a pure function of those files (byte-identical for
+identical runs).
 
 What the paper leaves open and what we chose
 --------------------------------------------
@@ -36,9 +37,9 @@ What the paper leaves open and what we chose
 * Tables 2, 8, 9 use the paper's six terrains only; `slope_down` appears in
   Tables 3-7. AG (eq. (26)) and Std (ddof 0) use the terrains where both /
   all values exist.
-* Verdicts: a direction claim ("ECIM higher") holds when the means are in
-  that order; a size claim ("-26.3 %") holds when ours has the paper's sign
-  and at least half its size; "not measurable" when data are missing.
+* Figures: `report_figures.py`; the claims and their verdicts:
+  `report_claims.py` (a direction claim holds when the means are in the
+  paper's order, a size claim when ours has its sign and half its size).
 
 References
 ----------
@@ -49,12 +50,9 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
-import re
-import warnings
 import zlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -62,11 +60,9 @@ import numpy as np
 from . import metrics as M
 from . import paper_audit as P
 from .config import VARIANTS
-from .terrain import TERRAINS as ALL_TERRAINS
-from .train import atomic_write_bytes, atomic_write_text
+from .report_runs import ORDER, PAPER_TERRAINS, Run, _read_csv, load_runs  # noqa: F401 (re-exported)
+from .train import atomic_write_bytes
 
-PAPER_TERRAINS = P.TERRAINS
-ORDER = PAPER_TERRAINS + tuple(t for t in ALL_TERRAINS if t not in PAPER_TERRAINS)
 TERRAIN_LABEL = {"flat": "Flat", "slope": "Slope", "rough": "Rough", "stairs_up": "Stairs Up",
                  "stairs_down": "Stairs Down", "stepping_stones": "Stepping Stones", "slope_down": "Slope Down"}
 PAPER_NAME = {v: v.upper() if v in ("ppo", "ecim") else "ECIM_minus_" + v.split("_")[-1].upper() for v in VARIANTS}
@@ -80,7 +76,7 @@ METRICS = {
     "steps_to_r_star": ("Steps-to-R*", "iterations", "steps", "{:.1f}"),
     "pitch_rms": ("Pitch RMS", "rad", "pitch", "{:.4f}"),
     "acc_rms_norm": ("Acc RMS", "g", "acc", "{:.4f}"),
-    "torque_rms_norm": ("Torque RMS", "/ 80 N·m", "torque", "{:.4f}"),
+    "torque_rms_norm": ("Torque RMS", "fraction of 80 N·m", "torque", "{:.4f}"),
     "steps_to_r_star_env": ("Steps-to-R*", "env steps", None, "{:.0f}"),
     "reward": ("Reward", "eval episode return", "reward", "{:.3f}"),
     "acc_rms_si": ("Acc RMS", "m/s²", None, "{:.3f}"),
@@ -95,82 +91,9 @@ EVAL_KEYS = ("reward", "pitch_rms", "acc_rms_norm", "torque_rms_norm", "acc_rms_
 T8_COLS = ("reward", "steps_to_r_star", "pitch_rms", "acc_rms_norm", "torque_rms_norm")
 
 
-@dataclass
-class Run:
-    variant: str
-    terrain: str
-    seed: int
-    budget: dict
-    rows: dict = field(default_factory=dict)  # column -> np.ndarray over iterations
-    evals: list = field(default_factory=list)  # dicts of floats
-
-    @property
-    def finished(self) -> bool:
-        return len(self.rows.get("iteration", ())) == self.budget["iterations"]
-
-
-def _read_csv(path: Path) -> tuple[dict, list]:
-    try:
-        with open(path, newline="") as f:
-            rows = list(csv.DictReader(f))
-    except (OSError, UnicodeDecodeError, csv.Error) as e:
-        raise ValueError(f"cannot read {path}: {e}")
-    if not rows or "iteration" not in rows[0]:
-        raise ValueError(f"{path} has no rows or no 'iteration' column")
-
-    def num(s):
-        try:
-            return float(s) if s not in (None, "") else math.nan
-        except ValueError:
-            raise ValueError(f"{path}: not a number: {s!r}")
-    dicts = [{k: num(v) for k, v in r.items()} for r in rows]
-    return {k: np.array([d.get(k, math.nan) for d in dicts]) for k in rows[0]}, dicts
-
-
-def load_runs(results_dir) -> list[Run]:
-    """Every run under RESULTS_DIR/runs that has logged at least one iteration."""
-    root = Path(results_dir)
-    if not root.is_dir():
-        raise FileNotFoundError(f"no results directory at {root}")
-    base = root / "runs"
-    if not base.is_dir():
-        raise FileNotFoundError(f"no runs/ folder in {root} (expected runs/<variant>/<terrain>/seed<k>/)")
-    runs = []
-    for vdir in sorted(p for p in base.iterdir() if p.is_dir()):
-        if vdir.name not in VARIANTS:
-            raise ValueError(f"unknown variant folder {vdir}; valid: {', '.join(VARIANTS)}")
-        for tdir in sorted(p for p in vdir.iterdir() if p.is_dir()):
-            if tdir.name not in ALL_TERRAINS:
-                raise ValueError(f"unknown terrain folder {tdir}; valid: {', '.join(ALL_TERRAINS)}")
-            for sdir in sorted(p for p in tdir.iterdir() if p.is_dir()):
-                m = re.fullmatch(r"seed(\d+)", sdir.name)
-                if not m:
-                    raise ValueError(f"unexpected folder {sdir} (expected seed<k>)")
-                if not (sdir / "metrics.csv").is_file():
-                    continue  # started, no iteration logged yet
-                try:
-                    cfg = json.loads((sdir / "config.json").read_text())
-                    budget = {k: int(cfg["resolved_budget"][k]) for k in ("num_envs", "num_steps", "iterations")}
-                    budget["name"] = str(cfg.get("budget", "?"))
-                except (OSError, ValueError, KeyError, TypeError) as e:
-                    raise ValueError(f"{sdir / 'config.json'}: missing or malformed ({type(e).__name__}: {e})")
-                if cfg.get("variant", vdir.name) != vdir.name or cfg.get("terrain", tdir.name) != tdir.name:
-                    raise ValueError(f"{sdir / 'config.json'} belongs to another variant or terrain")
-                run = Run(vdir.name, tdir.name, int(m.group(1)), budget, _read_csv(sdir / "metrics.csv")[0])
-                if (sdir / "eval.csv").is_file():
-                    run.evals = _read_csv(sdir / "eval.csv")[1]
-                runs.append(run)
-    if not runs:
-        raise ValueError(f"no runs with a metrics.csv under {base}")
-    budgets = {(r.budget["num_envs"], r.budget["num_steps"], r.budget["iterations"]) for r in runs}
-    if len(budgets) > 1:
-        raise ValueError(f"runs under {base} use different budgets {sorted(budgets)}; report one budget at a time")
-    return sorted(runs, key=lambda r: (VARIANTS.index(r.variant), ORDER.index(r.terrain), r.seed))
-
-
 def final_return(run: Run, fraction: float = 0.1) -> float:
     """Mean of mean_return over the last `fraction` of the run's iterations."""
-    ret = run.rows.get("mean_return", np.full(len(run.rows["iteration"]), np.nan))
+    ret = run.col("mean_return")
     tail = ret[-max(1, int(len(ret) * fraction + 1e-9)):]
     return float(np.nanmean(tail)) if np.isfinite(tail).any() else math.nan
 
@@ -184,12 +107,6 @@ def bootstrap_ci(values, key: str, n_boot: int = 2000, level: float = 0.95) -> t
     means = v[rng.integers(0, v.size, size=(n_boot, v.size))].mean(axis=1)
     lo, hi = np.percentile(means, [50 * (1 - level), 50 * (1 + level)])
     return float(lo), float(hi)
-
-
-def _nanmean(a, axis=None):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        return np.nanmean(a, axis=axis)
 
 
 @dataclass
@@ -226,8 +143,7 @@ def analyse(runs, r_star_fraction=0.9, final_fraction=0.1, k_window=None, n_boot
         r_star[t] = M.r_star_from_finals(by_v, r_star_fraction) if by_v else math.nan
     per_run = []
     for r in runs:
-        it, steps = r.rows["iteration"], r.rows.get("env_steps", r.rows["iteration"] * np.nan)
-        ret = r.rows.get("mean_return", np.full(len(it), np.nan))
+        it, steps, ret = r.col("iteration"), r.col("env_steps"), r.col("mean_return")
         ok = np.isfinite(ret)
         rs = r_star[r.terrain]
         row = dict(variant=r.variant, terrain=r.terrain, seed=r.seed, iterations_done=len(it),
@@ -313,11 +229,163 @@ def cross_std(a: Analysis, v: str, key: str) -> tuple[float, int]:
     return (float(M.cross_terrain_std(vals)), len(vals)) if len(vals) >= 2 else (math.nan, len(vals))
 
 
+def _human(n: float) -> str:
+    return f"{n / 1e6:.1f}M" if n >= 1e6 else f"{n / 1e3:.1f}k" if n >= 1e4 else f"{n:g}"
+
+
+def budget_statement(a: Analysis) -> str:
+    b, runs = a.budget, a.runs
+    per, paper = b["num_envs"] * b["num_steps"] * b["iterations"], math.prod(PAPER_RUN)
+    seeds = sorted({r.seed for r in runs})
+    counts = sorted({sum((r.variant, r.terrain) == (v, t) for r in runs) for v in a.variants for t in a.terrains} - {0})
+    text = (f"**Budget.** Budget `{b['name']}`: each run is {b['num_envs']} robots × {b['num_steps']} steps × "
+            f"{b['iterations']} iterations = {per:,} env steps{f' ({_human(per)})' if per >= 1e4 else ''}; "
+            f"seeds {', '.join(map(str, seeds))} "
+            f"({counts[0] if len(counts) == 1 else f'{counts[0]}..{counts[-1]}'} per variant and terrain); "
+            f"{len(runs)} runs. The paper (Sec. 4.1): 2048 × 24 × 2000 = {paper:,} env steps ({_human(paper)}) "
+            "per run, "
+            f"seeds not stated; ours is {per / paper:.3g} of it ({100 * per / paper:.3g} %).")
+    if per < paper:
+        text += (" **This is not a reproduction of the paper's numbers: the budget is below the paper's, so the "
+                 "values below show what this code does at this budget, not what ECIM does at the paper's.**")
+    return text
+
+
+def _md_table(header: list, rows: list) -> list[str]:
+    return ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)] + ["| " + " | ".join(r) + " |" for r in rows]
+
+
+def variant_table(a: Analysis, v: str) -> list[str]:
+    """Tables 3-7: one variant's metrics per terrain, ours (paper), as Markdown lines."""
+    rows_si = ("steps_to_r_star_env", "reward", "acc_rms_si", "torque_rms_si", "joint_acc_rms_si")
+    return _md_table(["Metric"] + [TERRAIN_LABEL[t] for t in a.terrains],
+                     [[f"{METRICS[k][0]} [{METRICS[k][1]}]"] + [cell_text(a, v, t, k, k in PAPER_ROWS)
+                                                                for t in a.terrains] for k in PAPER_ROWS + rows_si])
+
+
+def render_markdown(a: Analysis, figure_names) -> str:
+    from .report_claims import claims
+    L = ["# ECIM results report", "", budget_statement(a), ""]
+    unfinished = [f"{r.variant}/{r.terrain}/seed{r.seed} ({len(r.rows['iteration'])}/{r.budget['iterations']})"
+                  for r in a.runs if not r.finished]
+    L += ["## Runs and definitions", "",
+          f"* Variants: {', '.join(a.variants)}. Terrains: {', '.join(a.terrains)}. "
+          + (f"Unfinished runs (their logged rows are used): {', '.join(unfinished)}." if unfinished
+             else "All runs are finished."),
+          f"* Final return of a run: mean `mean_return` of the training episodes over its last "
+          f"{100 * a.final_fraction:g} % of iterations. R* = {100 * a.r_star_fraction:g} % of the best final return "
+          "(mean over seeds) among the variants on that terrain: "
+          + ", ".join(f"{t} {fmt(a.r_star[t], '{:.3f}')}" for t in a.terrains) + ".",
+          f"* Steps-to-R* (eq. 22): first iteration whose window of the last K = {a.K} logged `mean_return` values "
+          "averages >= R*, in iterations (the paper's tables) and env steps; seeds that never reach R* are left out "
+          "of the mean and counted (\"n/N reached\").",
+          "* Pitch, Acc, Torque RMS and Reward: the last evaluation of each run (deterministic policy). Beside the "
+          "paper: Pitch in rad, Acc in g, Torque as a fraction of 80 N·m; SI values in their own rows.",
+          "* Cells: `mean ±std [95 % bootstrap CI] (paper)` over seeds (std and CI from 2 seeds on); "
+          f"`{NA}` = no data. Tables 2, 8 and 9 use the paper's six terrains only.", ""]
+    for v in a.variants:
+        L += [f"## Table {TABLE_NO[v]}: {PAPER_NAME[v]} (ours (paper))", ""] + variant_table(a, v) + [""]
+    L += ["## Table 2: ECIM vs PPO, % change by terrain group (ours (paper))", "",
+          "Simple: Flat; Medium: Slope, Rough; Complex: Stairs Up/Down, Stepping Stones (min..max over its terrains). "
+          "% change = 100 (ECIM - PPO) / |PPO| on seed means; negative is better except for reward. Joint "
+          "Acceleration RMS is eq. (20)'s (`joint_acc_rms_si`), as the paper's row names it; the last row is the "
+          "base Acc RMS of eq. (24), which Table 2 does not have.", ""]
+    t2, body = table2(a), []
+    for _, label, _ in TABLE2_ROWS:
+        cells = []
+        for g in ("simple", "medium", "complex", "overall"):
+            r = next(r for r in t2 if (r["metric"], r["group"]) == (label, g))
+            ours = fmt(r["ours"], "{:+.1f}")
+            if g == "complex" and len(r["terrains"].split()) > 1:
+                ours = f"{r['ours_min']:+.1f}..{r['ours_max']:+.1f}"
+            cells.append(f"{ours} ({r['paper']})")
+        body.append([label] + cells)
+    L += _md_table(["Metric", "Simple", "Medium", "Complex", "Overall"], body) + [""]
+    L += ["## Table 8: Attribution Gain, eq. (26) = mean over terrains of full - ablation (ours (paper))", "",
+          "For the lower-is-better metrics a helpful module has a negative AG: more negative = stronger.", ""]
+    mods = [m for m in MODULES if "ecim" in a.variants and MODULES[m] in a.variants]
+    L += _md_table(["Module"] + [METRICS[k][0] for k in T8_COLS],
+                   [[m] + [f"{fmt(attribution(a, m, k)[0], METRICS[k][3].replace('{:', '{:+'))} "
+                           f"({P.TABLE8[m][METRICS[k][2]]})" for k in T8_COLS] for m in mods]) if mods else [
+        "Not measurable: needs `ecim` and at least one `ecim_minus_*` variant."]
+    L.append("")
+    L += ["## Table 9: Std over terrains (ddof 0; lower is better) (ours (paper))", "",
+          "Population std over the paper's terrains that have a value (at least two).", ""]
+    L += _md_table(["Model"] + [METRICS[k][0] for k in T8_COLS[1:] + T8_COLS[:1]],
+                   [[PAPER_NAME[v]] + [f"{fmt(cross_std(a, v, k)[0], METRICS[k][3])} "
+                                       f"({P.TABLE9[PAPER_NAME[v]][METRICS[k][2]]})"
+                                       for k in T8_COLS[1:] + T8_COLS[:1]] for v in a.variants]) + [""]
+    L += ["## Figures", ""] + [f"![{n}](figures/{n})" for n in figure_names] + [""]
+    L += ["## Paper claim vs measured", "",
+          "A direction claim holds when our means are in the paper's order; a size claim holds when our change has "
+          "the paper's sign and at least half its size. **At small budgets and with few seeds these verdicts are not "
+          "evidence for or against the paper**: they show what this code measures at this budget.", ""]
+    L += _md_table(["#", "Claim", "Where", "Paper", "Ours", "Verdict"],
+                   [[str(i + 1), c["claim"], c["where"], c["paper"], c["ours"], c["verdict"]]
+                    for i, c in enumerate(claims(a))]) + [""]
+    return "\n".join(L)
+
+
+# ---------------------------------------------------------------- CSV tables and the entry point
 def csv_text(rows: list[dict]) -> str:
     buf = io.StringIO()
-    keys = list(rows[0]) if rows else ["empty"]
-    w = csv.DictWriter(buf, fieldnames=keys, lineterminator="\n")
+    w = csv.DictWriter(buf, fieldnames=list(rows[0]) if rows else ["empty"], lineterminator="\n")
     w.writeheader()
     for r in rows:
         w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
     return buf.getvalue()
+
+
+def tables(a: Analysis) -> dict:
+    """name -> CSV text of every table."""
+    from .report_claims import claims
+    out = {"per_run.csv": csv_text(a.per_run)}
+    out["summary.csv"] = csv_text([dict(variant=v, terrain=t, metric=k, unit=METRICS[k][1], **a.cells[v, t, k],
+                                        paper=paper_value(v, t, k))
+                                   for v in a.variants for t in a.terrains for k in METRICS if (v, t, k) in a.cells])
+    for v in a.variants:
+        out[f"table{TABLE_NO[v]}_{v}.csv"] = csv_text([dict(metric=METRICS[k][0], unit=METRICS[k][1], **{
+            f"{t}{s}": (a.mean(v, t, k) if s == "" else paper_value(v, t, k))
+            for t in a.terrains for s in ("", "_paper")}) for k in METRICS])
+    out["table2.csv"] = csv_text(table2(a))
+    out["table8.csv"] = csv_text([dict(module=m, metric=k, ag=attribution(a, m, k)[0],
+                                       n_terrains=attribution(a, m, k)[1], paper=P.TABLE8[m][METRICS[k][2]])
+                                  for m in MODULES for k in T8_COLS])
+    out["table9.csv"] = csv_text([dict(variant=v, metric=k, std=cross_std(a, v, k)[0], n_terrains=cross_std(a, v, k)[1],
+                                       paper=P.TABLE9[PAPER_NAME[v]][METRICS[k][2]])
+                                  for v in a.variants for k in T8_COLS])
+    out["r_star.csv"] = csv_text([dict(terrain=t, r_star=a.r_star[t], K=a.K, r_star_fraction=a.r_star_fraction,
+                                       final_fraction=a.final_fraction) for t in a.terrains])
+    out["claims.csv"] = csv_text(claims(a))
+    return out
+
+
+def build_report(results_dir, out_dir=None, r_star_fraction: float = 0.9, final_fraction: float = 0.1,
+                 k_window: int | None = None, n_boot: int = 2000) -> Path:
+    """Write OUT/report.md, OUT/tables/*.csv and OUT/figures/*.png (default OUT =
+    RESULTS_DIR/report); everything is computed before anything is written, each
+    file is written atomically and report.md last. Returns report.md's path."""
+    from .report_figures import figures
+    a = analyse(load_runs(results_dir), r_star_fraction, final_fraction, k_window, n_boot)
+    out = Path(out_dir) if out_dir is not None else Path(results_dir) / "report"
+    figs = figures(a)
+    files = {f"tables/{k}": v.encode() for k, v in tables(a).items()}
+    files.update({f"figures/{k}": v for k, v in figs.items()})
+    files["report.md"] = render_markdown(a, list(figs)).encode()
+    for rel, data in files.items():
+        (out / rel).parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_bytes(out / rel, data)
+    return out / "report.md"
+
+
+_MOVED = {**dict.fromkeys(("COLORS", "CURVES", "_grid", "_png", "_over_seeds", "_curves", "_heatmaps", "figures"),
+                          "report_figures"),
+          **dict.fromkeys(("HOLDS", "FAILS", "NM", "_size_verdict", "_ties", "claims"), "report_claims")}
+
+
+def __getattr__(name):
+    """`report.figures`, `report.claims` etc. still resolve after the move (loaded on first use)."""
+    if name in _MOVED:
+        import importlib
+        return getattr(importlib.import_module(f".{_MOVED[name]}", __package__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

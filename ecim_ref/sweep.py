@@ -82,6 +82,7 @@ def run_sweep(args) -> list[dict]:
         key = "_".join(f"{k}{v:g}" for k, v in point.items())
         cfg = C.TrainConfig(variant="ecim", terrain=args.terrain, budget=args.budget, seed=args.seed,
                             num_envs=args.num_envs, iterations=args.iterations, nthread=args.nthread,
+                            torch_threads=args.torch_threads,
                             ecim=apply_point(C.ECIMConfig(), point))
         cfg.resolved_budget()
         print(f"[{i + 1}/{len(points)}] {key}")

@@ -227,12 +227,13 @@ def write_csv(path: Path, rows: list[dict]) -> None:
 
 
 def train(cfg: C.TrainConfig, out_dir: Path, resume: bool = False, progress: bool = True,
-          stop_after: int | None = None, evaluator=None) -> Trainer:
+          stop_after: int | None = None, evaluator=None, on_iteration=None) -> Trainer:
     """Train one variant on one terrain; returns the trainer at the end.
 
     `stop_after` ends the run after that many iterations of this call (to test
     interruption); `evaluator(trainer)` is called every `eval_every` iterations
-    and at the end.
+    and at the end; `on_iteration(trainer, row)` after every iteration, once its
+    evaluation and checkpoint are done (e.g. to move a progress bar).
     """
     trainer = Trainer(cfg, out_dir)
     ck = Path(out_dir) / CHECKPOINT
@@ -254,6 +255,8 @@ def train(cfg: C.TrainConfig, out_dir: Path, resume: bool = False, progress: boo
             trainer._evals.append(evaluator(trainer))
         if it % b.checkpoint_every == 0 or it == b.iterations:
             trainer.save()
+        if on_iteration is not None:
+            on_iteration(trainer, row)
         if stop_after is not None and done_here >= stop_after:
             break
     bar.close()

@@ -194,3 +194,34 @@ def test_paper_notes_map():
     own = [(p, n) for _, refs in rows for p, n, _ in refs
            if p in ("ecim_ref/metrics.py", "ecim_ref/paper_audit.py")]
     assert own and all(_defined(p, n) for p, n in own)
+
+
+def _docstring(path, dotted):
+    scope = ast.parse((ROOT / path).read_text()).body
+    node = None
+    for part in dotted.split("."):
+        node = next(n for n in scope if getattr(n, "name", None) == part)
+        scope = getattr(node, "body", [])
+    return ast.get_docstring(node) or ""
+
+
+def _cited(doc: str) -> set:
+    """Equation numbers a docstring cites: "eq. (8)", "eqs (5)-(7)", "Eq. (13)", "eqs. (2), (4)"."""
+    nums = set()
+    for m in re.finditer(r"[Ee]qs?\.?\s*((?:\(\d+\)(?:\s*(?:-|–|,|and|to)\s*)?)+)", doc):
+        found = [int(x) for x in re.findall(r"\((\d+)\)", m.group(1))]
+        if re.search(r"\)\s*(?:-|–|to)\s*\(", m.group(1)) and len(found) == 2:
+            found = list(range(found[0], found[1] + 1))
+        nums.update(found)
+    return nums
+
+
+def test_paper_notes_map_has_nothing_planned_and_docstrings_cite_the_equation():
+    for paper, refs in _map_rows():
+        for path, name, planned in refs:
+            assert not planned, f"{paper}: {path}:{name} still marked (planned)"
+        m = re.fullmatch(r"Eq\. \((\d+)\)", paper)
+        if m:
+            n = int(m.group(1))
+            for path, name, _ in refs:
+                assert n in _cited(_docstring(path, name)), f"{path}:{name} does not cite eq. ({n})"

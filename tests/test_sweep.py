@@ -27,7 +27,8 @@ def test_grid_parsing_and_points():
 
 def test_sweep_runs_every_point_and_writes_a_ranked_table(tmp_path):
     r = subprocess.run([sys.executable, "-m", "ecim_ref", "sweep", "--terrain", "flat", "--budget", "smoke",
-                        "--grid", "beta_max=0.01,0.04", "--out", str(tmp_path), "--nthread", "1"],
+                        "--grid", "beta_max=0.01,0.04", "--out", str(tmp_path), "--nthread", "1",
+                        "--torch-threads", "1"],
                        capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert r.returncode == 0, r.stderr
     ranked = json.loads((tmp_path / "sweep.json").read_text())

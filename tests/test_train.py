@@ -116,3 +116,8 @@ def test_cli_train_then_evaluate(tmp_path):
     assert r.returncode == 0, r.stderr
     lines = [l for l in r.stdout.splitlines() if l.startswith("command")]
     assert len(lines) == 2 and "distance" in lines[0] and "falls" in lines[0]
+    r = _cli("plot", str(out), "--out", str(tmp_path / "curve.png"))
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    r = _cli("plot", str(tmp_path / "nowhere"), "--out", str(tmp_path / "x.png"))
+    assert r.returncode == 2 and "no metrics.csv" in r.stderr and not (tmp_path / "x.png").exists()

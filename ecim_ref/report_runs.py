@@ -1,0 +1,128 @@
+"""Reading the run directories that `reproduce` writes, for `report.py`.
+
+Paper section
+-------------
+Sec. 4.1 (the protocol: variants x terrains x seeds, each run logging every
+iteration and every evaluation) and Sec. 4.4 (the five variants).
+Layout: RESULTS_DIR/runs/<variant>/<terrain>/seed<k>/{config.json,
+metrics.csv, eval.csv}, as `train.py` writes them.
+
+What the paper leaves open and what we chose
+--------------------------------------------
+* A run folder without metrics.csv (started, nothing logged) is skipped; an
+  unfinished run is kept with the rows it has (`Run.finished` says which).
+* Unknown variant or terrain folders, a folder not named seed<k>, a missing
+  or malformed config.json, one that names another variant or terrain, and
+  runs of different budgets in one directory are errors with the path in the
+  message, never silently mixed in: the paper compares one budget.
+* CSV cells that are empty or not numbers read NaN (an iteration where no
+  episode ended has an empty `mean_return`), except in the `iteration`
+  column, which must be complete.
+* timing.csv and checkpoints are never read, so what is loaded (and thus the
+  report) is a pure function of config.json, metrics.csv and eval.csv.
+* Runs are ordered by variant (config.VARIANTS), terrain (the paper's six
+  first, then the others) and seed, so tables do not depend on the file
+  system's order.
+
+References
+----------
+Gong et al., ECIM paper, Sec. 4.1 (/work/shared/paper/ecim_paper.tex);
+Python `csv` module documentation (DictReader).
+"""
+from __future__ import annotations
+
+import csv
+import json
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import paper_audit as P
+from .config import VARIANTS
+from .terrain import TERRAINS as ALL_TERRAINS
+
+PAPER_TERRAINS = P.TERRAINS
+ORDER = PAPER_TERRAINS + tuple(t for t in ALL_TERRAINS if t not in PAPER_TERRAINS)
+
+
+@dataclass
+class Run:
+    variant: str
+    terrain: str
+    seed: int
+    budget: dict
+    rows: dict = field(default_factory=dict)  # column -> np.ndarray over iterations
+    evals: list = field(default_factory=list)  # dicts of floats
+
+    @property
+    def finished(self) -> bool:
+        return len(self.rows["iteration"]) == self.budget["iterations"]
+
+    def col(self, key: str) -> np.ndarray:
+        """A metrics.csv column over iterations (NaN where missing)."""
+        return self.rows.get(key, np.full(len(self.rows["iteration"]), np.nan))
+
+
+def _read_csv(path: Path) -> tuple[dict, list]:
+    try:
+        with open(path, newline="") as f:
+            rows = list(csv.DictReader(f))
+    except (OSError, UnicodeDecodeError, csv.Error) as e:
+        raise ValueError(f"cannot read {path}: {e}")
+    if not rows or "iteration" not in rows[0]:
+        raise ValueError(f"{path} has no rows or no 'iteration' column")
+
+    def num(s):  # a cell that is empty or not a number (a column we do not use) reads NaN
+        try:
+            return float(s)
+        except (TypeError, ValueError):
+            return math.nan
+    dicts = [{k: num(v) for k, v in r.items() if k is not None} for r in rows]
+    cols = {k: np.array([d.get(k, math.nan) for d in dicts]) for k in rows[0] if k is not None}
+    if not np.isfinite(cols["iteration"]).all():
+        raise ValueError(f"{path}: the 'iteration' column has empty or non-numeric cells")
+    return cols, dicts
+
+
+def load_runs(results_dir) -> list[Run]:
+    """Every run under RESULTS_DIR/runs that has logged at least one iteration."""
+    root = Path(results_dir)
+    if not root.is_dir():
+        raise FileNotFoundError(f"no results directory at {root}")
+    base = root / "runs"
+    if not base.is_dir():
+        raise FileNotFoundError(f"no runs/ folder in {root} (expected runs/<variant>/<terrain>/seed<k>/)")
+    runs = []
+    for vdir in sorted(p for p in base.iterdir() if p.is_dir()):
+        if vdir.name not in VARIANTS:
+            raise ValueError(f"unknown variant folder {vdir}; valid: {', '.join(VARIANTS)}")
+        for tdir in sorted(p for p in vdir.iterdir() if p.is_dir()):
+            if tdir.name not in ALL_TERRAINS:
+                raise ValueError(f"unknown terrain folder {tdir}; valid: {', '.join(ALL_TERRAINS)}")
+            for sdir in sorted(p for p in tdir.iterdir() if p.is_dir()):
+                m = re.fullmatch(r"seed(\d+)", sdir.name)
+                if not m:
+                    raise ValueError(f"unexpected folder {sdir} (expected seed<k>)")
+                if not (sdir / "metrics.csv").is_file():
+                    continue  # started, no iteration logged yet
+                try:
+                    cfg = json.loads((sdir / "config.json").read_text())
+                    budget = {k: int(cfg["resolved_budget"][k]) for k in ("num_envs", "num_steps", "iterations")}
+                    budget["name"] = str(cfg.get("budget", "?"))
+                except (OSError, ValueError, KeyError, TypeError) as e:
+                    raise ValueError(f"{sdir / 'config.json'}: missing or malformed ({type(e).__name__}: {e})")
+                if cfg.get("variant", vdir.name) != vdir.name or cfg.get("terrain", tdir.name) != tdir.name:
+                    raise ValueError(f"{sdir / 'config.json'} belongs to another variant or terrain")
+                run = Run(vdir.name, tdir.name, int(m.group(1)), budget, _read_csv(sdir / "metrics.csv")[0])
+                if (sdir / "eval.csv").is_file():
+                    run.evals = _read_csv(sdir / "eval.csv")[1]
+                runs.append(run)
+    if not runs:
+        raise ValueError(f"no runs with a metrics.csv under {base}")
+    budgets = {(r.budget["num_envs"], r.budget["num_steps"], r.budget["iterations"]) for r in runs}
+    if len(budgets) > 1:
+        raise ValueError(f"runs under {base} use different budgets {sorted(budgets)}; report one budget at a time")
+    return sorted(runs, key=lambda r: (VARIANTS.index(r.variant), ORDER.index(r.terrain), r.seed))
