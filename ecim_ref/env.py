@@ -52,6 +52,7 @@ SCAN_X = np.linspace(-0.8, 0.8, 17)
 SCAN_Y = np.linspace(-0.5, 0.5, 11)
 NUM_PROPRIO = 48
 NUM_SCAN = SCAN_X.size * SCAN_Y.size
+_SCAN_GX, _SCAN_GY = (g.ravel() for g in np.meshgrid(SCAN_X, SCAN_Y, indexing="ij"))
 NUM_OBS = NUM_PROPRIO + NUM_SCAN
 NUM_ACTIONS = 12
 MUJOCO_WARNINGS = [0]
@@ -351,8 +352,7 @@ class AnymalEnv:
 
     def scan_points(self, st: dict) -> tuple[np.ndarray, np.ndarray]:
         """World x, y [N, 187] of the height-scan grid, turned with the base's yaw."""
-        gx, gy = np.meshgrid(SCAN_X, SCAN_Y, indexing="ij")
-        gx, gy = gx.ravel(), gy.ravel()
+        gx, gy = _SCAN_GX, _SCAN_GY
         c, s = np.cos(st["yaw"])[:, None], np.sin(st["yaw"])[:, None]
         return st["pos"][:, :1] + c * gx - s * gy, st["pos"][:, 1:2] + s * gx + c * gy
 

@@ -10,7 +10,11 @@ import pytest
 from ecim_ref import paper_audit as PA
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-TEX = pathlib.Path("/work/shared/paper/ecim_paper.tex")
+_HERE = pathlib.Path(__file__).resolve().parents[1]
+# the paper lies in shared/ beside the checkout (CI copies it there too)
+TEX = next((p for p in (_HERE.parent / "shared" / "paper" / "ecim_paper.tex",
+                        pathlib.Path("/work/shared/paper/ecim_paper.tex")) if p.exists()),
+           _HERE.parent / "shared" / "paper" / "ecim_paper.tex")
 NOTES = ROOT / "PAPER_NOTES.md"
 
 
