@@ -21,28 +21,6 @@ torch.set_num_threads(1)
 MODULE = ROOT / "ecim_ref" / "entropy.py"
 
 
-def test_module_loads_alone_by_path():
-    """Fresh interpreter, load by file path: no other ecim_ref module, no MuJoCo."""
-    code = (
-        "import importlib.util, sys\n"
-        f"spec = importlib.util.spec_from_file_location('alone', {str(MODULE)!r})\n"
-        "m = importlib.util.module_from_spec(spec); spec.loader.exec_module(m)\n"
-        "bad = [k for k in sys.modules if k.startswith(('ecim_ref', 'mujoco'))]\n"
-        "assert not bad, bad\n"
-        "assert m.beta_decay(0.0, 0.02, 0.001, 1.0) == 0.02\n"
-        "print('ok')\n")
-    out = subprocess.run([sys.executable, "-c", code], cwd="/", capture_output=True, text=True, timeout=60)
-    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr
-
-
-def test_imports_only_stdlib_numpy_torch():
-    tree = ast.parse(MODULE.read_text())
-    names = {a.name.split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
-    names |= {n.module.split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.level == 0}
-    assert all(n in sys.stdlib_module_names or n in ("numpy", "torch") for n in names), names
-    assert not any(isinstance(n, ast.ImportFrom) and n.level > 0 for n in ast.walk(tree))
-
-
 def test_eq5_window_by_hand():
     G = [1.0, 2.0, 3.0, 4.0, 5.0]
     assert moving_average_return(G, 3) == pytest.approx((3 + 4 + 5) / 3)

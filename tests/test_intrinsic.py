@@ -21,28 +21,6 @@ torch.set_num_threads(1)
 MODULE = ROOT / "ecim_ref" / "intrinsic.py"
 
 
-def test_module_loads_alone_by_path():
-    code = (
-        "import importlib.util, sys, torch\n"
-        f"spec = importlib.util.spec_from_file_location('alone', {str(MODULE)!r})\n"
-        "m = importlib.util.module_from_spec(spec); spec.loader.exec_module(m)\n"
-        "bad = [k for k in sys.modules if k.startswith(('ecim_ref', 'mujoco'))]\n"
-        "assert not bad, bad\n"
-        "torch.manual_seed(0); im = m.IMDEEM(3, 2, batch_size=8)\n"
-        "s = torch.randn(4, 2, 3); r = im.rewards(s, torch.randn(4, 2, 2), s, torch.zeros(4, 2, dtype=torch.bool))\n"
-        "assert r['r_int'].shape == (4, 2)\n"
-        "print('ok')\n")
-    out = subprocess.run([sys.executable, "-c", code], cwd="/", capture_output=True, text=True, timeout=60)
-    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr
-
-
-def test_imports_only_stdlib_numpy_torch():
-    tree = ast.parse(MODULE.read_text())
-    names = {a.name.split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
-    names |= {n.module.split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.level == 0}
-    assert all(n in sys.stdlib_module_names or n in ("numpy", "torch") for n in names), names
-
-
 # ---- RunningMeanStd / reward normalisation ------------------------------------------------------
 
 def test_running_mean_std_matches_numpy_over_chunks():

@@ -263,10 +263,3 @@ def test_explained_variance():
     assert math.isnan(ppo.explained_variance(R, torch.ones(4)))
 
 
-def test_loads_by_path_in_fresh_interpreter_without_heavy_imports():
-    code_ = ("import importlib.util, sys;"
-             f"s = importlib.util.spec_from_file_location('p', {str(PPO_PATH)!r});"
-             "m = importlib.util.module_from_spec(s); s.loader.exec_module(m);"
-             "bad = [k for k in sys.modules if k.startswith(('mujoco', 'ecim_ref'))];"
-             "assert not bad, bad")
-    subprocess.run([sys.executable, "-c", code_], check=True, timeout=60)

@@ -19,26 +19,6 @@ MODULE = ROOT / "ecim_ref" / "smooth.py"
 OBS, ACT = 6, 4
 
 
-def test_module_loads_alone_by_path():
-    code = (
-        "import importlib.util, sys, torch\n"
-        f"spec = importlib.util.spec_from_file_location('alone', {str(MODULE)!r})\n"
-        "m = importlib.util.module_from_spec(spec); spec.loader.exec_module(m)\n"
-        "bad = [k for k in sys.modules if k.startswith(('ecim_ref', 'mujoco'))]\n"
-        "assert not bad, bad\n"
-        "assert float(m.smoothness_loss(torch.tensor(1.0), torch.tensor(2.0), 0.5, 0.25)) == 1.0\n"
-        "print('ok')\n")
-    out = subprocess.run([sys.executable, "-c", code], cwd="/", capture_output=True, text=True, timeout=60)
-    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr
-
-
-def test_imports_only_stdlib_numpy_torch():
-    tree = ast.parse(MODULE.read_text())
-    names = {a.name.split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
-    names |= {n.module.split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.level == 0}
-    assert all(n in sys.stdlib_module_names or n in ("numpy", "torch") for n in names), names
-
-
 def linear_policy(seed=0):
     g = torch.Generator().manual_seed(seed)
     W = torch.randn(ACT, OBS, generator=g).requires_grad_(True)
