@@ -20,27 +20,34 @@ from . import config as C
 from .env import DEFAULT_JOINT_ANGLES, AnymalEnv
 
 
-def bench_env(terrain: str, num_envs: int, nthread: int, steps: int, warmup: int = 20) -> dict:
+def bench_env(terrain: str, num_envs: int, nthread: int, steps: int, warmup: int = 20, chunks: int = 10) -> dict:
+    """Policy steps/s of the environment and of the raw batch, timed in
+    alternating chunks (env, raw, env, raw, ...) so that load from other
+    processes on a shared machine falls on both alike."""
     env = AnymalEnv(terrain, num_envs, seed=0, nthread=nthread)
     env.reset()
     zeros = torch.zeros(num_envs, 12)
-    for _ in range(warmup):
-        env.step(zeros)
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        env.step(zeros)
-    env_rate = steps * num_envs / (time.perf_counter() - t0)
-    # raw: the same model and batch size, constant controls, no Python work
+    # raw: the same model, options and batch size, constant controls, no Python work
     raw = AnymalEnv(terrain, num_envs, seed=0, nthread=nthread)
     raw.reset()
     raw.ctrl[:] = DEFAULT_JOINT_ANGLES
     dec = raw.cfg.decimation
     for _ in range(warmup):
+        env.step(zeros)
         raw.batch.step(nstep=dec)
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        raw.batch.step(nstep=dec)
-    raw_rate = steps * num_envs / (time.perf_counter() - t0)
+    t_env = t_raw = 0.0
+    per = max(1, steps // chunks)
+    for _ in range(chunks):
+        t0 = time.perf_counter()
+        for _ in range(per):
+            env.step(zeros)
+        t1 = time.perf_counter()
+        for _ in range(per):
+            raw.batch.step(nstep=dec)
+        t2 = time.perf_counter()
+        t_env, t_raw = t_env + t1 - t0, t_raw + t2 - t1
+    n = per * chunks * num_envs
+    env_rate, raw_rate = n / t_env, n / t_raw
     return dict(terrain=terrain, num_envs=num_envs, nthread=nthread, decimation=dec,
                 env_steps_per_s=env_rate, raw_policy_steps_per_s=raw_rate,
                 raw_physics_steps_per_s=raw_rate * dec, ratio=env_rate / raw_rate)
@@ -65,7 +72,8 @@ def bench_train(variants, terrain: str, budget: str, iterations: int, nthread: i
                          collect_s=float(np.mean([x["collect_s"] for x in t])),
                          learn_s=float(np.mean([x["learn_s"] for x in t]))))
         rows[-1]["iteration_s"] = rows[-1]["collect_s"] + rows[-1]["learn_s"]
-    base = next((r["iteration_s"] for r in rows if r["variant"] == "ppo"), None)
+    ppo = [r["iteration_s"] for r in rows if r["variant"] == "ppo"]
+    base = float(np.mean(ppo)) if ppo else None  # repeat a variant to average out machine load
     for r in rows:
         r["ratio_to_ppo"] = r["iteration_s"] / base if base else float("nan")
     return rows

@@ -54,9 +54,11 @@ References
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import mujoco
+
 import numpy as np
 
 TERRAINS = ("flat", "slope", "slope_down", "rough", "stairs_up", "stairs_down",
@@ -150,17 +152,22 @@ class Terrain:
         """World (x, y) of heights[0, 0]."""
         return (-self.border, -self.border)
 
+    @functools.cached_property
+    def _flat_heights(self) -> np.ndarray:
+        """The grid as one float64 vector (cached: height_at runs every policy step)."""
+        return self.heights.astype(np.float64).ravel()
+
     def height_at(self, x, y) -> np.ndarray:
         """Height of MuJoCo's surface at world (x, y); the edge height outside the grid."""
         x, y = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
         nx, ny = self.heights.shape
         gx = np.clip((x + self.border) / self.horizontal_scale, 0, nx - 1)
         gy = np.clip((y + self.border) / self.horizontal_scale, 0, ny - 1)
-        i = np.minimum(np.floor(gx).astype(np.int64), nx - 2)
-        j = np.minimum(np.floor(gy).astype(np.int64), ny - 2)
+        i = np.minimum(gx.astype(np.int64), nx - 2)  # floor: gx >= 0
+        j = np.minimum(gy.astype(np.int64), ny - 2)
         u, v = gx - i, gy - j
-        h = self.heights.astype(np.float64)
-        h00, h10, h01, h11 = h[i, j], h[i + 1, j], h[i, j + 1], h[i + 1, j + 1]
+        h, k = self._flat_heights, i * ny + j  # flat index of corner (i, j)
+        h00, h10, h01, h11 = h[k], h[k + ny], h[k + 1], h[k + ny + 1]
         lower = h00 + (h10 - h00) * u + (h11 - h10) * v   # triangle (00, 10, 11), u >= v
         upper = h00 + (h11 - h01) * u + (h01 - h00) * v   # triangle (00, 01, 11), v > u
         return np.where(u >= v, lower, upper)
