@@ -12,12 +12,21 @@ if [ ! -x "$PY" ]; then
     python3 -m venv "$VENV"
 fi
 want="$(cat "$ROOT/pyproject.toml" | cksum)"
-if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$want" ]; then
-    "$PY" -m pip install -q --upgrade pip >/dev/null
-    if ! "$PY" -c "import torch" >/dev/null 2>&1; then
-        "$PY" -m pip install -q "torch==${ECIM_TORCH_VERSION:-2.13.0}"
+LOG="$VENV/install.log"
+pip_quiet() {  # pip's chatter goes to $LOG; shown only if the install fails
+    if ! "$PY" -m pip install -q "$@" >>"$LOG" 2>&1; then
+        echo "setup_venv: 'pip install $*' failed; last lines of $LOG:" >&2
+        tail -n 20 "$LOG" >&2
+        exit 1
     fi
-    "$PY" -m pip install -q -e "$ROOT[test]"
+}
+if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$want" ]; then
+    echo "setting up $VENV (first run only; log: $LOG) ..." >&2
+    pip_quiet --upgrade pip
+    if ! "$PY" -c "import torch" >/dev/null 2>&1; then
+        pip_quiet "torch==${ECIM_TORCH_VERSION:-2.13.0}"
+    fi
+    pip_quiet -e "$ROOT[test]"
     echo "$want" > "$STAMP"
 fi
 export ECIM_PY="$PY"
