@@ -41,7 +41,7 @@ def build_parser() -> argparse.ArgumentParser:
     e = sub.add_parser("evaluate", help="run a checkpoint's deterministic policy")
     e.add_argument("checkpoint", type=Path)
     e.add_argument("--terrain", default=None, help="default: the checkpoint's")
-    e.add_argument("--command", type=_floats, action="append", help="vx,vy,yaw_rate (repeatable)")
+    e.add_argument("--command", type=_floats, action="append", help="vx,vy,yaw_rate (repeatable; write --command=-0.5,0,0 when it starts with a minus)")
     e.add_argument("--seconds", type=float, default=20.0)
     e.add_argument("--robots", type=int, default=1, help="robots per command")
     e.add_argument("--seed", type=int, default=0)
