@@ -150,8 +150,8 @@ class ECIMConfig:
     """intrinsic rewards (Sec. 3.3)."""
     entropy_schedule: str = "decay"
     """beta_t schedule: "decay" (matches the text), "paper" (eq. (6) literally) or "constant"."""
-    beta_max: float = 0.02
-    """largest entropy coefficient."""
+    beta_max: float = 0.01
+    """largest entropy coefficient (= PPO's constant; 0.02 made the action std grow early, PAPER_NOTES.md)."""
     beta_min: float = 0.001
     """smallest entropy coefficient (decay schedule)."""
     tau: int = 200
@@ -166,11 +166,11 @@ class ECIMConfig:
     """std of the observation perturbation of L_S, in observation units."""
     mcrf_subsample: float = 0.25
     """fraction of each minibatch on which L_T and L_S are estimated (cost control)."""
-    eta_icm: float = 0.02
-    """ICM reward weight, eq. (11)."""
-    eta_rnd: float = 0.02
+    eta_icm: float = 0.002
+    """ICM reward weight, eq. (11) (0.02 swamped the early task reward, PAPER_NOTES.md)."""
+    eta_rnd: float = 0.002
     """RND reward weight, eq. (12)."""
-    eta_cnt: float = 0.005
+    eta_cnt: float = 0.0005
     """pseudo-count reward weight, eq. (14)."""
     pseudo_count_form: str = "bellemare"
     """eq. (13): "bellemare" (Bellemare et al. 2016) or "paper" (as printed)."""
