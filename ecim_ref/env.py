@@ -280,7 +280,8 @@ class AnymalEnv:
             info["episode"] = self._finish_episodes(ids, st)
             self._reset_envs(ids)
             obs = next_obs.copy()
-            obs[ids] = self._observe(self._state())[ids]
+            fresh = {k: v[ids] for k, v in self._state().items()}  # only the reset robots
+            obs[ids] = self._observe(fresh, ids)
         else:
             obs = next_obs
         info["next_obs"] = self._to_torch(next_obs)
@@ -336,15 +337,17 @@ class AnymalEnv:
             total = np.clip(total, 0.0, None)
         return total, terms
 
-    def _observe(self, st: dict | None = None) -> np.ndarray:
-        """The 235-value observation of legged_gym (48 proprioceptive + 187 scan)."""
+    def _observe(self, st: dict | None = None, ids: np.ndarray | None = None) -> np.ndarray:
+        """The 235-value observation of legged_gym (48 proprioceptive + 187 scan),
+        of every robot, or of the robots `ids` only (then `st` holds their rows)."""
         st = st or self._state()
+        sel = slice(None) if ids is None else ids
         s = OBS_SCALES
         obs = np.concatenate([
             st["lin_vel"] * s["lin_vel"], st["ang_vel"] * s["ang_vel"], st["gravity"],
-            self.commands[:, :3] * np.array([s["lin_vel"], s["lin_vel"], s["ang_vel"]]),
+            self.commands[sel, :3] * np.array([s["lin_vel"], s["lin_vel"], s["ang_vel"]]),
             (st["dof_pos"] - DEFAULT_JOINT_ANGLES) * s["dof_pos"], st["dof_vel"] * s["dof_vel"],
-            self.actions, self._height_scan(st),
+            self.actions[sel], self._height_scan(st),
         ], axis=1)
         if self.cfg.add_noise:
             obs += self._noise_vec * self.rng.uniform(-1.0, 1.0, obs.shape)
@@ -358,7 +361,7 @@ class AnymalEnv:
 
     def _height_scan(self, st: dict) -> np.ndarray:
         if self.terrain.name == "flat":
-            h = np.zeros((self.num_envs, NUM_SCAN))
+            h = np.zeros((st["pos"].shape[0], NUM_SCAN))
         else:
             h = self.terrain.height_at(*self.scan_points(st))
         return np.clip(st["pos"][:, 2:3] - 0.5 - h, -1.0, 1.0) * OBS_SCALES["height"]
