@@ -75,8 +75,8 @@ class EnvConfig:
     """seconds between command resamplings."""
     min_command_norm: float = 0.2
     """|v_cmd_xy| below this is set to zero (legged_gym)."""
-    terminate_tilt_rad: float = 1.0
-    """terminate when the base tilts more than this from upright."""
+    terminate_tilt_rad: float = 0.0
+    """terminate when the base tilts more than this from upright, rad; 0: off (legged_gym ends episodes on base contact only)."""
     base_contact_force: float = 1.0
     """terminate when the base touches anything with more than this force, N."""
     curriculum: bool = True
@@ -89,12 +89,28 @@ class EnvConfig:
     """terrain columns (replicas of the terrain type)."""
     tile_size: float = 8.0
     """side of one terrain tile, metres."""
-    randomize: bool = False
-    """legged_gym-style reset randomisation (xy offset, yaw, base velocity, joint angles) and friction; off: one identical initial pose (paper Sec. 4.1)."""
+    randomize_reset: bool = False
+    """legged_gym's reset randomisation (xy offset, base velocity, joint angles x U(0.5, 1.5)); off: one identical initial pose (paper Sec. 4.1)."""
+    ground_friction: float = 1.0
+    """friction of the terrain (legged_gym's static friction 1.0)."""
+    foot_friction: float = 0.8
+    """the feet's own friction when it is not randomised; a foot-ground contact gets the mean of the two (PhysX's average rule)."""
+    randomize_friction: bool = True
+    """draw each robot's foot friction from friction_range once, at construction (legged_gym)."""
     friction_range: Tuple[float, float] = (0.5, 1.25)
-    """foot friction range when randomize is on."""
-    add_noise: bool = False
-    """add legged_gym's uniform observation noise."""
+    """foot friction range of randomize_friction (legged_gym's ANYmal C)."""
+    randomize_base_mass: bool = True
+    """add a mass drawn from added_mass_range to each robot's base, once (legged_gym's ANYmal C)."""
+    added_mass_range: Tuple[float, float] = (-5.0, 5.0)
+    """kg added to the base by randomize_base_mass."""
+    push_robots: bool = True
+    """every push_interval_s, set every robot's base xy velocity to a random value (legged_gym)."""
+    push_interval_s: float = 15.0
+    """seconds between pushes."""
+    max_push_vel_xy: float = 1.0
+    """pushed base xy velocities are uniform in +-this, m/s."""
+    add_noise: bool = True
+    """add legged_gym's uniform observation noise (training only; evaluation turns it off)."""
     noise_level: float = 1.0
     """multiplier of the per-term noise scales."""
     rewards: RewardScales = field(default_factory=RewardScales)
@@ -209,6 +225,20 @@ BUDGETS = {
     "paper": Budget(num_envs=2048, num_steps=24, iterations=2000, eval_every=50, eval_episodes=16, eval_seconds=20.0, checkpoint_every=50),
 }
 """Named budgets. `paper` is Sec. 4.1's protocol (2048 robots, 2000 iterations, evaluation every 50)."""
+
+TERRAINS = ("flat", "slope", "slope_down", "rough", "stairs_up", "stairs_down", "stepping_stones")
+"""Every terrain the project builds: Fig. 4's six plus the abstract's downward slope."""
+
+PAPER_TERRAINS = ("flat", "slope", "rough", "stairs_up", "stairs_down", "stepping_stones")
+"""The six terrains of Fig. 4 and Tables 3-7, in the paper's column order."""
+
+TERRAIN_GROUPS = {"simple": ("flat",), "medium": ("slope", "rough"),
+                  "complex": ("stairs_up", "stairs_down", "stepping_stones")}
+"""Table 2's complexity groups (its footnote)."""
+
+EVAL_OFF = dict(curriculum=False, add_noise=False, push_robots=False, randomize_friction=False,
+                randomize_base_mass=False, randomize_reset=False)
+"""EnvConfig fields that every evaluation sets: no curriculum, noise, pushes or randomisation."""
 
 VARIANTS = ("ppo", "ecim", "ecim_minus_aecpom", "ecim_minus_mcrf", "ecim_minus_imdeem")
 """The five variants the paper compares (Sec. 4.4)."""

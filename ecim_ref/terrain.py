@@ -61,8 +61,7 @@ import mujoco
 
 import numpy as np
 
-TERRAINS = ("flat", "slope", "slope_down", "rough", "stairs_up", "stairs_down",
-            "stepping_stones")
+from .config import TERRAINS  # noqa: F401 (the one definition lives in config.py)
 
 PLATFORM = 3.0            # m, spawn platform side
 STONES_PLATFORM = 4.0     # m, platform side on stepping stones

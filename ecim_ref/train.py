@@ -21,10 +21,8 @@ one. Files are written atomically (temp file + os.replace).
 
 from __future__ import annotations
 
-import csv
 import io
 import json
-import os
 import time
 from pathlib import Path
 
@@ -34,6 +32,7 @@ from tqdm import tqdm
 
 from . import config as C
 from .ecim import make_objective
+from .files import atomic_write_bytes, atomic_write_text, write_csv  # noqa: F401 (re-exported)
 from .env import AnymalEnv, NUM_ACTIONS, NUM_OBS
 from .ppo import ActorCritic, RolloutStorage, explained_variance, ppo_update
 
@@ -46,19 +45,6 @@ EVAL = "eval.csv"
 
 class CheckpointError(RuntimeError):
     """A checkpoint that is missing, unreadable or from another configuration."""
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write a file so that it is either the old or the whole new one."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    with open(tmp, "wb") as f:
-        f.write(data)
-    os.replace(tmp, path)
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    atomic_write_bytes(path, text.encode())
 
 
 def seeds(root: int) -> dict:
@@ -211,19 +197,6 @@ class Trainer:
         d = C.to_dict(self.cfg)
         d["resolved_budget"] = C.to_dict(self.budget)
         atomic_write_text(self.out / CONFIG, json.dumps(d, indent=2, sort_keys=True) + "\n")
-
-
-def write_csv(path: Path, rows: list[dict]) -> None:
-    """Rows with possibly different keys, as one CSV (missing cells empty)."""
-    keys: list[str] = []
-    for r in rows:
-        keys += [k for k in r if k not in keys]
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=keys, lineterminator="\n")
-    w.writeheader()
-    for r in rows:
-        w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()})
-    atomic_write_text(path, buf.getvalue())
 
 
 def train(cfg: C.TrainConfig, out_dir: Path, resume: bool = False, progress: bool = True,

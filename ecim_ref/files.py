@@ -1,0 +1,49 @@
+"""File I/O of results: atomic writers and the CSV format of run logs.
+
+Every result file of ecim_ref is written through this module, so that a file
+is always either the old one or the whole new one (temp file + os.replace),
+never half written, and every CSV of a run is read back the same way. It
+imports only the standard library: `report`, `plot` and `audit` load without
+torch or MuJoCo.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+from pathlib import Path
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write a file so that it is either the old or the whole new one."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    with open(tmp, "wb") as f:
+        f.write(data)
+    os.replace(tmp, path)
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    """`atomic_write_bytes` of UTF-8 text."""
+    atomic_write_bytes(path, text.encode())
+
+
+def write_csv(path: Path, rows: list[dict]) -> None:
+    """Rows with possibly different keys, as one CSV (missing cells empty);
+    floats are written with repr, so they read back bit-identical."""
+    keys: list[str] = []
+    for r in rows:
+        keys += [k for k in r if k not in keys]
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=keys, lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()})
+    atomic_write_text(path, buf.getvalue())
+
+
+def read_csv(path: Path) -> list[dict]:
+    """The rows of a CSV as dicts of strings (empty cells are '')."""
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
