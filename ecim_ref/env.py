@@ -161,7 +161,7 @@ class AnymalEnv:
         self.episode_return = np.zeros(n)
         self.expected_time = np.zeros(n)
         self.friction = None
-        if cfg.randomize:
+        if cfg.randomize_reset:
             self.friction = self.batch.expand("geom_friction")
 
     # ------------------------------------------------------------------ resets
@@ -178,7 +178,7 @@ class AnymalEnv:
         qpos[:, :3] = self.origins[ids] + np.array([0.0, 0.0, INIT_BASE_HEIGHT])
         qpos[:, 7:] = DEFAULT_JOINT_ANGLES
         qvel = np.zeros((ids.size, 18))
-        if self.cfg.randomize:
+        if self.cfg.randomize_reset:
             qpos[:, :2] += self.rng.uniform(-1.0, 1.0, (ids.size, 2))
             yaw = self.rng.uniform(-np.pi, np.pi, ids.size)
             qpos[:, 3:7] = np.stack([np.cos(yaw / 2), 0 * yaw, 0 * yaw, np.sin(yaw / 2)], axis=1)
@@ -424,6 +424,10 @@ class AnymalEnv:
         self.unstable_count = sd["unstable_count"]
         if self.friction is not None:
             self.friction[:] = sd["friction"]
+
+    def robot_qpos(self) -> np.ndarray:
+        """A float64 numpy copy [N, nq] of every robot's generalised position (for rendering)."""
+        return np.array(self.qpos, dtype=np.float64)
 
     def observe(self) -> torch.Tensor:
         """The current observation (without advancing the simulation)."""

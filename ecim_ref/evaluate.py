@@ -107,9 +107,9 @@ def make_evaluator(out_dir=None):
     return evaluator
 
 
-def evaluate_checkpoint(path, terrain, commands, seconds, robots=1, seed=0, nthread=2) -> list[dict]:
-    """Distance, velocity error and falls of a checkpoint's policy, per command."""
-    from .config import EnvConfig, PPOConfig
+def load_policy(path):
+    """(actor_critic in eval mode, the run's config dict) of a checkpoint or slim policy.pt."""
+    from .config import PPOConfig
     from .env import NUM_ACTIONS, NUM_OBS
     from .ppo import ActorCritic
     from .train import load_checkpoint
@@ -119,6 +119,12 @@ def evaluate_checkpoint(path, terrain, commands, seconds, robots=1, seed=0, nthr
     ac = ActorCritic(NUM_OBS, NUM_ACTIONS, p.actor_hidden, p.critic_hidden, p.init_std)
     ac.load_state_dict(ck["ac"])
     ac.eval()
+    return ac, cfg
+
+
+def evaluate_checkpoint(path, terrain, commands, seconds, robots=1, seed=0, nthread=2) -> list[dict]:
+    """Distance, velocity error and falls of a checkpoint's policy, per command."""
+    ac, cfg = load_policy(path)
     env_cfg = _env_cfg(cfg["env"])
     terrain = terrain or cfg["terrain"]
     cmds = [list(c) for c in commands for _ in range(robots)]
@@ -139,4 +145,7 @@ def _env_cfg(d: dict) -> EnvConfig:
     d["rewards"] = RewardScales(**d["rewards"])
     d["command_ranges"] = tuple(tuple(r) for r in d["command_ranges"])
     d["friction_range"] = tuple(d["friction_range"])
-    return EnvConfig(**d)
+    if "randomize" in d:  # configs written before the randomisation flags were split
+        d["randomize_reset"] = d.pop("randomize")
+    known = {f.name for f in dataclasses.fields(EnvConfig)}
+    return EnvConfig(**{k: v for k, v in d.items() if k in known})

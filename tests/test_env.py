@@ -210,11 +210,11 @@ def test_state_dict_restores_a_bit_identical_continuation():
 
 
 def test_legged_gym_randomisation_is_off_by_default_and_varies_resets_when_on():
-    env = _env(3, terrain="flat", curriculum=False, randomize=True)
+    env = _env(3, terrain="flat", curriculum=False, randomize_reset=True)
     env.reset()
     assert not np.allclose(env.qpos[0, :7], env.qpos[1, :7])  # xy offset, yaw
     assert not np.allclose(env.qvel[0, :6], 0.0)
     feet = [env.model.geom(f"{l}_FOOT").id for l in ("LF", "RF", "LH", "RH")]
     mu = env.friction[:, feet, 0]
     assert np.all((mu >= 0.5) & (mu <= 1.25)) and np.ptp(mu[:, 0]) > 0
-    assert not EnvConfig().randomize
+    assert not EnvConfig().randomize_reset
