@@ -30,11 +30,11 @@ def bench_env(terrain: str, num_envs: int, nthread: int, steps: int, warmup: int
     # raw: the same model, options and batch size, constant controls, no Python work
     raw = AnymalEnv(terrain, num_envs, seed=0, nthread=nthread)
     raw.reset()
-    raw.ctrl[:] = DEFAULT_JOINT_ANGLES
-    dec = raw.cfg.decimation
+    raw.engine.ctrl[:] = torch.as_tensor(DEFAULT_JOINT_ANGLES)
+    batch, dec = raw.engine.batch, raw.cfg.decimation
     for _ in range(warmup):
         env.step(zeros)
-        raw.batch.step(nstep=dec)
+        batch.step(nstep=dec)
     t_env = t_raw = 0.0
     per = max(1, steps // chunks)
     for _ in range(chunks):
@@ -43,7 +43,7 @@ def bench_env(terrain: str, num_envs: int, nthread: int, steps: int, warmup: int
             env.step(zeros)
         t1 = time.perf_counter()
         for _ in range(per):
-            raw.batch.step(nstep=dec)
+            batch.step(nstep=dec)
         t2 = time.perf_counter()
         t_env, t_raw = t_env + t1 - t0, t_raw + t2 - t1
     n = per * chunks * num_envs

@@ -40,12 +40,12 @@ from .config import ECIMConfig, PPOConfig
 from .entropy import AdaptiveEntropy, DiscountedReturnTracker, r_max_from_step_bound
 from .intrinsic import IMDEEM
 from .smooth import MCRF
+from .task import obs_indices
 
-# observation layout of env.py: 0:3 lin vel, 3:6 ang vel, 6:9 gravity, 9:12 commands,
-# 12:24 joint angles, 24:36 joint velocities, 36:48 last action, 48:235 height scan
-PROPRIO_IDX = list(range(0, 9)) + list(range(12, 36))
-SCAN_IDX = list(range(48, 235))
-NOVELTY_STATES = {"proprio": PROPRIO_IDX, "scan": SCAN_IDX, "proprio+scan": PROPRIO_IDX + SCAN_IDX}
+PROPRIO_PARTS = ("lin_vel", "ang_vel", "gravity", "dof_pos", "dof_vel")
+NOVELTY_STATES = {"proprio": obs_indices(*PROPRIO_PARTS), "scan": obs_indices("height_scan"),
+                  "proprio+scan": obs_indices(*PROPRIO_PARTS, "height_scan")}
+"""ECIM's novelty state: named parts of task.OBS_LAYOUT (not the commands nor the last action)."""
 
 
 def total_loss(L_ppo: torch.Tensor, L_T: torch.Tensor, L_S: torch.Tensor, entropy: torch.Tensor,

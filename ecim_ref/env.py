@@ -1,28 +1,39 @@
-"""The ANYmal C velocity-tracking task on a vectorised MuJoCo simulation.
+"""The ANYmal C velocity-tracking task, in torch, over a physics-engine seam.
 
 Paper section: Sec. 4.1 (experimental setup). The paper trains in Isaac Gym on
 Rudin et al.'s (2021) legged_gym ANYmal C task; this module rebuilds that task
-on `mujoco.batch.Batch` (MuJoCo 4.x), which steps many copies of one model on a
-C++ thread pool, bit-identically at any thread count.
+in torch over `engine.py` (today `mujoco.batch.Batch`), with the reward terms,
+the observation layout and the state in `task.py`.
 
-Key facts (legged_gym, as facts, not code):
+Key facts (legged_gym, as facts, not code)
   - 50 Hz policy (sim dt 0.005 s, decimation 4), 20 s episodes;
-  - observation (235) = base linear velocity * 2, angular velocity * 0.25,
-    projected gravity, commands * (2, 2, 0.25), joint angles - default,
-    joint velocities * 0.05, last action, and a 17 x 11 height scan on a
-    0.1 m grid around the base: clip(z_base - 0.5 - h, -1, 1) * 5;
-  - action: joint target = default + 0.5 * a (PD control in the model);
-  - rewards: the terms of config.RewardScales, each times dt, each logged;
-  - terminations: base contact or tilt; time-outs reported apart;
+  - observation (235) and rewards: task.py; action: joint target = default +
+    0.5 * a (PD control in the model);
+  - training conditions of legged_gym's ANYmal C task: observation noise,
+    pushes every 15 s (base xy velocity set to U(-1, 1) m/s), foot friction
+    drawn from [0.5, 1.25] and the base mass changed by U(-5, 5) kg, each with
+    its own `EnvConfig` flag; evaluation turns them all off (`config.EVAL_OFF`);
+  - terminations: base contact; time-outs reported apart;
   - terrain curriculum over the rows of the terrain grid.
 
-What the paper leaves open and what we chose (PAPER_NOTES.md): every robot
-resets to one identical pose at the centre of its tile's spawn platform
-(Sec. 4.1 says so; legged_gym randomises, which `EnvConfig.randomize` turns
-on); self-collisions are off (each robot is its own simulation, so robots never
-meet); an unstable simulation (MuJoCo's NaN/huge-value warning, which makes
-MuJoCo reset it silently, or a `SimulationError`) ends that episode only, with
-zero reward, and is counted in `info["unstable"]`.
+What the paper leaves open and what we chose (PAPER_NOTES.md)
+  - Every robot resets to one identical pose at the centre of its tile's
+    spawn platform (Sec. 4.1 says so; legged_gym randomises, which
+    `EnvConfig.randomize_reset` turns on).
+  - Friction: PhysX (legged_gym) averages the friction of the two touching
+    shapes, MuJoCo takes the larger. The feet get contact priority and the
+    mean (foot + ground) / 2 as their friction, so a foot friction f acts as
+    it did in Isaac Gym.
+  - No tilt termination by default (legged_gym has none); `terminate_tilt_rad`
+    > 0 adds one.
+  - Self-collisions are off (each robot is its own simulation, robots never
+    meet). An unstable simulation ends that episode only, with zero reward,
+    and is counted in `info["unstable"]`.
+  - With `set_commands` the commands are fixed: a robot that is reset sees the
+    fixed command in its very first observation.
+  - `record_substeps=True` (evaluation) steps one physics substep at a time
+    and returns every substep's torques, joint and base accelerations in
+    `info["substeps"]`, so that eq. (20) differences at the simulation step.
 
 References: Rudin et al., "Learning to Walk in Minutes Using Massively Parallel
 Deep RL", CoRL 2021; MuJoCo 4 `mujoco.batch` documentation.
@@ -34,79 +45,47 @@ import math
 from pathlib import Path
 
 import mujoco
-import mujoco.batch as mjb
 import numpy as np
 import torch
 
-from .config import EnvConfig
+from . import task
 from . import terrain as terrain_mod
+from .config import EnvConfig
+from .engine import make_engine
+from .task import (NOISE_SCALES, NUM_ACTIONS, NUM_OBS, NUM_PROPRIO, NUM_SCAN, OBS_SCALES, OBS_SLICES,  # noqa: F401
+                   roll_pitch_yaw, quat_to_mat, wrap_angle)
 
 MODEL_PATH = Path(__file__).resolve().parents[1] / "anymal" / "anymal_c.xml"
 LEGS = ("LF", "RF", "LH", "RH")
 JOINTS = tuple(f"{leg}_{j}" for leg in LEGS for j in ("HAA", "HFE", "KFE"))
 DEFAULT_JOINT_ANGLES = np.array([0.0, 0.4, -0.8, 0.0, 0.4, -0.8, 0.0, -0.4, 0.8, 0.0, -0.4, 0.8])
 INIT_BASE_HEIGHT = 0.62
-OBS_SCALES = dict(lin_vel=2.0, ang_vel=0.25, dof_pos=1.0, dof_vel=0.05, height=5.0)
-NOISE_SCALES = dict(lin_vel=0.1, ang_vel=0.2, gravity=0.05, dof_pos=0.01, dof_vel=1.5, height=0.1)
-SCAN_X = np.linspace(-0.8, 0.8, 17)
-SCAN_Y = np.linspace(-0.5, 0.5, 11)
-NUM_PROPRIO = 48
-NUM_SCAN = SCAN_X.size * SCAN_Y.size
-_SCAN_GX, _SCAN_GY = (g.ravel() for g in np.meshgrid(SCAN_X, SCAN_Y, indexing="ij"))
-NUM_OBS = NUM_PROPRIO + NUM_SCAN
-NUM_ACTIONS = 12
-MUJOCO_WARNINGS = [0]
-"""MuJoCo warnings seen by this process: counted, never printed (an unstable
-run prints one per robot and step); `AnymalEnv.step` detects the unstable
-simulations themselves from their reset clocks."""
 
 
-def _count_warning(msg: str) -> None:
-    MUJOCO_WARNINGS[0] += 1
-
-
-mujoco.set_mju_user_warning(_count_warning)
-
-
-def load_model(terrain: "terrain_mod.Terrain") -> mujoco.MjModel:
-    """ANYmal C plus the terrain (a plane for `flat`, else one heightfield)."""
+def load_model(terrain: "terrain_mod.Terrain", cfg: EnvConfig | None = None) -> mujoco.MjModel:
+    """ANYmal C plus the terrain (a plane for `flat`, else one heightfield), with
+    the feet's contact priority and friction of the module docstring."""
+    cfg = cfg or EnvConfig()
     spec = mujoco.MjSpec.from_file(str(MODEL_PATH))
     if terrain.name == "flat":
         spec.worldbody.add_geom(name="terrain", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05],
                                 contype=1, conaffinity=2, friction=[1.0, 0.005, 0.0001])
-        return spec.compile()
-    terrain.add_to_spec(spec)
-    model = spec.compile()
-    terrain.write_hfield(model)
+        model = spec.compile()
+    else:
+        terrain.add_to_spec(spec)
+        model = spec.compile()
+        terrain.write_hfield(model)
+    model.geom_friction[model.geom("terrain").id, 0] = cfg.ground_friction
+    for leg in LEGS:
+        g = model.geom(f"{leg}_FOOT").id
+        model.geom_priority[g] = 1  # the foot's parameters decide its contacts
+        model.geom_friction[g, 0] = 0.5 * (cfg.foot_friction + cfg.ground_friction)  # PhysX's average
+    model.opt.timestep = cfg.sim_dt
     return model
 
 
-def quat_to_mat(q: np.ndarray) -> np.ndarray:
-    """Rotation matrices [N, 3, 3] (body to world) of unit quaternions (w, x, y, z)."""
-    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    return np.stack([
-        1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
-        2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
-        2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
-    ], axis=1).reshape(-1, 3, 3)
-
-
-def roll_pitch_yaw(q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """ZYX Euler angles of quaternions (w, x, y, z)."""
-    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
-    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return roll, pitch, yaw
-
-
-def wrap_angle(a: np.ndarray) -> np.ndarray:
-    """Angles wrapped to [-pi, pi)."""
-    return (a + np.pi) % (2 * np.pi) - np.pi
-
-
 class AnymalEnv:
-    """`num_envs` ANYmal C robots on one terrain, stepped by `mujoco.batch.Batch`.
+    """`num_envs` ANYmal C robots on one terrain.
 
     `reset()` returns the first observation; `step(actions)` returns
     `(obs, rewards, dones, info)` as torch tensors on `device`, where `obs` is
@@ -116,7 +95,8 @@ class AnymalEnv:
     """
 
     def __init__(self, terrain: str = "flat", num_envs: int = 1024, seed: int = 0, nthread: int = 2,
-                 device: str | torch.device = "cpu", cfg: EnvConfig | None = None):
+                 device: str | torch.device = "cpu", cfg: EnvConfig | None = None, engine: str = "batch",
+                 record_substeps: bool = False):
         if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         if nthread < 1:
@@ -125,313 +105,310 @@ class AnymalEnv:
         self.num_envs, self.device = int(num_envs), torch.device(device)
         self.terrain = terrain_mod.make_terrain(terrain, num_rows=cfg.num_rows, num_cols=cfg.num_cols,
                                                 tile_size=cfg.tile_size, seed=seed)
-        self.model = load_model(self.terrain)
-        self.model.opt.timestep = cfg.sim_dt
+        self.model = load_model(self.terrain, cfg)
+        self.engine = make_engine(engine, self.model, self.num_envs, nthread, "cpu" if engine == "batch" else device)
+        self.sim_device, self.record_substeps = self.engine.device, bool(record_substeps)
         self.dt = cfg.sim_dt * cfg.decimation
         self.max_episode_length = int(math.ceil(cfg.episode_length_s / self.dt))
         self.resample_every = int(round(cfg.resampling_time_s / self.dt))
-        self.batch = mjb.Batch(self.model, self.num_envs, nthread)
-        self.rng = np.random.default_rng(np.random.SeedSequence([seed, 0xE5C1]))
-        self.qpos, self.qvel = self.batch.bind("qpos"), self.batch.bind("qvel")
-        self.ctrl, self.time = self.batch.bind("ctrl"), self.batch.bind("time")
-        self.sensordata, self.actuator_force = self.batch.bind("sensordata"), self.batch.bind("actuator_force")
-        self._s_base = self.model.sensor_adr[self.model.sensor("base_touch").id]
-        self._s_feet = np.array([self.model.sensor_adr[self.model.sensor(f"{l}_FOOT_touch").id] for l in LEGS])
-        self._s_knees = np.array([self.model.sensor_adr[self.model.sensor(f"{l}_{p}_touch").id]
-                                  for l in LEGS for p in ("THIGH", "SHANK")])
-        self.reward_names = [k for k, v in vars(cfg.rewards).items() if v != 0.0]
-        self.reward_scales = {k: getattr(cfg.rewards, k) * self.dt for k in self.reward_names}
-        self._noise_vec = self._make_noise_vec()
+        self.push_every = max(1, int(round(cfg.push_interval_s / self.dt)))
+        self.rng = torch.Generator().manual_seed(int(np.random.SeedSequence([seed, 0xE5C1]).generate_state(1)[0]))
+        m, dev, f64 = self.model, self.sim_device, self.engine.qpos.dtype
+        adr = lambda name: int(m.sensor_adr[m.sensor(name).id])  # noqa: E731
+        self._s_base = adr("base_touch")
+        self._s_feet = torch.tensor([adr(f"{leg}_FOOT_touch") for leg in LEGS], device=dev)
+        self._s_knees = torch.tensor([adr(f"{leg}_{p}_touch") for leg in LEGS for p in ("THIGH", "SHANK")], device=dev)
+        self.reward_scales = task.reward_scales(cfg.rewards, self.dt)
+        self.reward_names = list(self.reward_scales)
+        self.obs_scales = task.scale_vector(torch.float32, dev)
+        self.noise_vec = task.noise_vector(cfg.noise_level, torch.float32, dev)
+        self.default_dof_pos = torch.tensor(DEFAULT_JOINT_ANGLES, dtype=f64, device=dev)
+        gx, gy = torch.meshgrid(torch.tensor(task.SCAN_X, dtype=f64), torch.tensor(task.SCAN_Y, dtype=f64),
+                                indexing="ij")
+        self.scan_grid = (gx.reshape(-1).to(dev, torch.float32), gy.reshape(-1).to(dev, torch.float32))
         self.unstable_count = 0
         n = self.num_envs
-        self.levels = np.zeros(n, dtype=np.int64)
-        self.cols = (np.arange(n) * cfg.num_cols) // n
+        z = lambda *shape, dtype=f64: torch.zeros(*shape, dtype=dtype, device=dev)  # noqa: E731
+        self.levels = z(n, dtype=torch.long)
+        self.cols = (torch.arange(n, device=dev) * cfg.num_cols) // n
         if cfg.curriculum:
-            self.levels = self.rng.integers(0, min(cfg.max_init_terrain_level, cfg.num_rows - 1) + 1, n)
-        self.origins = self.terrain.origins[self.levels, self.cols].astype(np.float64)
-        self.commands = np.zeros((n, 4))
-        self.actions = np.zeros((n, NUM_ACTIONS))
-        self.last_actions = np.zeros((n, NUM_ACTIONS))
-        self.last_dof_vel = np.zeros((n, 12))
-        self.last_base_vel = np.zeros((n, 3))
-        self.feet_air_time = np.zeros((n, 4))
-        self.last_contacts = np.zeros((n, 4), dtype=bool)
-        self.episode_length = np.zeros(n, dtype=np.int64)
-        self.episode_sums = {k: np.zeros(n) for k in self.reward_names}
-        self.episode_return = np.zeros(n)
-        self.expected_time = np.zeros(n)
-        self.friction = None
-        if cfg.randomize_reset:
-            self.friction = self.batch.expand("geom_friction")
+            top = min(cfg.max_init_terrain_level, cfg.num_rows - 1) + 1
+            self.levels = torch.randint(0, top, (n,), generator=self.rng).to(dev)
+        self._origins_table = torch.as_tensor(self.terrain.origins, dtype=f64, device=dev)
+        self.origins = self._origins_table[self.levels, self.cols].clone()
+        self.commands, self.fixed_commands = z(n, 4), None
+        self.actions, self.last_actions = z(n, NUM_ACTIONS), z(n, NUM_ACTIONS)
+        self.last_dof_vel, self.last_base_vel = z(n, 12), z(n, 3)
+        self.feet_air_time, self.last_contacts = z(n, 4), z(n, 4, dtype=torch.bool)
+        self.episode_length = z(n, dtype=torch.long)
+        self.episode_sums = {k: z(n) for k in self.reward_names}
+        self.episode_return = z(n)
+        self.common_step = 0
+        all_ids = torch.arange(n, device=dev)
+        self.foot_friction = self.added_mass = None
+        if cfg.randomize_friction:  # once per robot, as legged_gym's shape properties
+            f = self._uniform(*cfg.friction_range, (n, 1)).expand(n, 4)
+            self.foot_friction = 0.5 * (f + cfg.ground_friction)
+            self.engine.set_geom_friction(all_ids, [m.geom(f"{leg}_FOOT").id for leg in LEGS], self.foot_friction)
+        if cfg.randomize_base_mass:
+            self.added_mass = self._uniform(*cfg.added_mass_range, (n,))
+            self.engine.add_body_mass(all_ids, m.body("base").id, self.added_mass)
+
+    # ------------------------------------------------------------------ helpers
+    def _uniform(self, lo: float, hi: float, shape) -> torch.Tensor:
+        """U(lo, hi) of `shape` from the env's generator (drawn on the CPU, so every device agrees)."""
+        u = torch.rand(shape, generator=self.rng, dtype=torch.float64)
+        return (lo + (hi - lo) * u).to(self.sim_device, self.engine.qpos.dtype)
+
+    def _out(self, x: torch.Tensor) -> torch.Tensor:
+        """A float32 copy on the output device."""
+        return x.to(device=self.device, dtype=torch.float32, copy=True)
 
     # ------------------------------------------------------------------ resets
     def reset(self) -> torch.Tensor:
         """Reset every robot; return the first observations [N, 235]."""
-        self._reset_envs(np.arange(self.num_envs))
-        return self._to_torch(self._observe())
+        self._reset_envs(torch.arange(self.num_envs, device=self.sim_device))
+        return self._out(self._observe(self._state()))
 
-    def _reset_envs(self, ids: np.ndarray) -> None:
-        if ids.size == 0:
+    def _reset_envs(self, ids: torch.Tensor) -> None:
+        if ids.numel() == 0:
             return
-        self.batch.reset(ids, keyframe=0, stage=int(mujoco.mjtStage.mjSTAGE_NONE))
-        qpos = self.qpos[ids]
-        qpos[:, :3] = self.origins[ids] + np.array([0.0, 0.0, INIT_BASE_HEIGHT])
-        qpos[:, 7:] = DEFAULT_JOINT_ANGLES
-        qvel = np.zeros((ids.size, 18))
-        if self.cfg.randomize_reset:
-            qpos[:, :2] += self.rng.uniform(-1.0, 1.0, (ids.size, 2))
-            yaw = self.rng.uniform(-np.pi, np.pi, ids.size)
-            qpos[:, 3:7] = np.stack([np.cos(yaw / 2), 0 * yaw, 0 * yaw, np.sin(yaw / 2)], axis=1)
-            qpos[:, 7:] = DEFAULT_JOINT_ANGLES * self.rng.uniform(0.5, 1.5, (ids.size, 12))
-            qvel[:, :6] = self.rng.uniform(-0.5, 0.5, (ids.size, 6))
-            feet = [self.model.geom(f"{l}_FOOT").id for l in LEGS]
-            self.friction[np.ix_(ids, feet, [0])] = self.rng.uniform(*self.cfg.friction_range, (ids.size, 1, 1))
-        self.qpos[ids], self.qvel[ids] = qpos, qvel
-        self.ctrl[ids] = qpos[:, 7:]
-        self.expected_time[ids] = 0.0
-        self.actions[ids] = self.last_actions[ids] = 0.0
-        self.last_dof_vel[ids] = 0.0
-        self.last_base_vel[ids] = 0.0
-        self.feet_air_time[ids] = 0.0
+        k = ids.numel()
+        qpos = torch.zeros(k, self.model.nq, dtype=self.engine.qpos.dtype, device=self.sim_device)
+        qpos[:, :3] = self.origins[ids]
+        qpos[:, 2] += INIT_BASE_HEIGHT
+        qpos[:, 3] = 1.0
+        qpos[:, 7:] = self.default_dof_pos
+        qvel = torch.zeros(k, self.model.nv, dtype=qpos.dtype, device=self.sim_device)
+        if self.cfg.randomize_reset:  # legged_gym's _reset_root_states and _reset_dofs
+            qpos[:, :2] += self._uniform(-1.0, 1.0, (k, 2))
+            qpos[:, 7:] = self.default_dof_pos * self._uniform(0.5, 1.5, (k, 12))
+            qvel[:, :6] = self._uniform(-0.5, 0.5, (k, 6))
+        self.engine.reset(ids, qpos, qvel)
+        self.engine.ctrl[ids] = qpos[:, 7:]
+        for t in (self.actions, self.last_actions, self.last_dof_vel, self.last_base_vel, self.feet_air_time,
+                  self.episode_return, *self.episode_sums.values()):
+            t[ids] = 0.0
         self.last_contacts[ids] = False
         self.episode_length[ids] = 0
-        self.episode_return[ids] = 0.0
-        for v in self.episode_sums.values():
-            v[ids] = 0.0
         self._resample_commands(ids)
 
-    def _resample_commands(self, ids: np.ndarray) -> None:
-        if ids.size == 0:
+    def _resample_commands(self, ids: torch.Tensor) -> None:
+        if ids.numel() == 0:
             return
-        r = self.cfg.command_ranges
-        cmd = np.stack([self.rng.uniform(lo, hi, ids.size) for lo, hi in r], axis=1)
-        cmd[:, :2] *= (np.linalg.norm(cmd[:, :2], axis=1) > self.cfg.min_command_norm)[:, None]
+        if self.fixed_commands is not None:
+            self.commands[ids, :3] = self.fixed_commands[ids]
+            return
+        cmd = torch.stack([self._uniform(lo, hi, (ids.numel(),)) for lo, hi in self.cfg.command_ranges], dim=1)
+        cmd[:, :2] *= (cmd[:, :2].norm(dim=1) > self.cfg.min_command_norm)[:, None]
         self.commands[ids] = cmd
 
     def set_commands(self, commands, heading: bool = False) -> None:
-        """Fix every robot's command (vx, vy, yaw rate), e.g. for evaluation; with
-        heading=False the yaw rate is used as given and never resampled."""
-        c = np.broadcast_to(np.asarray(commands, dtype=np.float64), (self.num_envs, 3))
-        self.commands[:, :3] = c
-        self.cfg.heading_command = heading
-        self.resample_every = 1 << 62
+        """Fix every robot's command (vx, vy, yaw rate), e.g. for evaluation: it is
+        never resampled, robots that are reset get it at once (in their very first
+        observation), and the yaw rate is used as given (heading=True, a heading
+        command, is not supported for fixed commands)."""
+        if heading:
+            raise ValueError("fixed commands give the yaw rate; heading=True is not supported")
+        c = torch.as_tensor(np.asarray(commands, dtype=np.float64), device=self.sim_device)
+        self.fixed_commands = c.to(self.commands.dtype).expand(self.num_envs, 3).clone()
+        self.commands[:, :3] = self.fixed_commands
 
-    def update_curriculum(self, ids: np.ndarray, distance: np.ndarray, command_speed: np.ndarray) -> None:
+    def set_levels(self, levels) -> None:
+        """Put robot i on terrain row levels[i] (its next reset spawns there)."""
+        lv = torch.as_tensor(np.asarray(levels), dtype=torch.long, device=self.sim_device).expand(self.num_envs)
+        self.levels.copy_(lv.clamp(0, self.cfg.num_rows - 1))
+        self.origins.copy_(self._origins_table[self.levels, self.cols])
+
+    def update_curriculum(self, ids: torch.Tensor, distance: torch.Tensor, command_speed: torch.Tensor) -> None:
         """legged_gym's terrain curriculum, applied at reset to the robots `ids`:
         farther than half a tile -> one row harder; less than half of the
         distance its command asked for -> one row easier; past the hardest row ->
         a random row."""
-        if not self.cfg.curriculum or ids.size == 0:
+        if not self.cfg.curriculum or ids.numel() == 0:
             return
         up = distance > self.cfg.tile_size / 2
         down = (distance < command_speed * self.cfg.episode_length_s * 0.5) & ~up
-        lv = self.levels[ids] + up.astype(np.int64) - down.astype(np.int64)
+        lv = self.levels[ids] + up.long() - down.long()
         past = lv >= self.cfg.num_rows
-        lv[past] = self.rng.integers(0, self.cfg.num_rows, past.sum())
-        self.levels[ids] = np.clip(lv, 0, self.cfg.num_rows - 1)
-        self.origins[ids] = self.terrain.origins[self.levels[ids], self.cols[ids]]
+        if past.any():
+            lv[past] = torch.randint(0, self.cfg.num_rows, (int(past.sum()),), generator=self.rng).to(lv.device)
+        self.levels[ids] = lv.clamp(0, self.cfg.num_rows - 1)
+        self.origins[ids] = self._origins_table[self.levels[ids], self.cols[ids]]
 
     # ------------------------------------------------------------------ step
-    def step(self, actions: torch.Tensor):
+    def step(self, actions):
         """Advance every robot by one policy step (decimation physics steps)."""
-        a = actions.detach().to("cpu", torch.float64).numpy() if torch.is_tensor(actions) else np.asarray(actions, np.float64)
-        if a.shape != (self.num_envs, NUM_ACTIONS):
+        eng, cfg = self.engine, self.cfg
+        a = torch.as_tensor(actions).detach().to(self.sim_device, eng.qpos.dtype)
+        if tuple(a.shape) != (self.num_envs, NUM_ACTIONS):
             raise ValueError(f"actions must have shape ({self.num_envs}, {NUM_ACTIONS}), got {tuple(a.shape)}")
-        bad = ~np.isfinite(a).all(axis=1)
+        bad = ~torch.isfinite(a).all(dim=1)
         if bad.any():
-            raise ValueError(f"actions contain NaN or inf for environments {np.flatnonzero(bad)[:10].tolist()}")
-        cfg = self.cfg
-        self.last_actions[:] = self.actions
-        self.actions[:] = np.clip(a, -cfg.clip_actions, cfg.clip_actions)
-        self.ctrl[:] = DEFAULT_JOINT_ANGLES + cfg.action_scale * self.actions
-        unstable = np.zeros(self.num_envs, dtype=bool)
-        try:
-            self.batch.step(nstep=cfg.decimation)
-        except mjb.SimulationError as e:  # those simulations kept their old state
-            unstable[e.ids] = True
-        self.expected_time += cfg.decimation * cfg.sim_dt
-        unstable |= np.abs(self.time - self.expected_time) > 1e-6  # MuJoCo reset it after a warning
-        unstable |= ~np.isfinite(self.qpos).all(axis=1) | ~np.isfinite(self.qvel).all(axis=1)
+            raise ValueError(f"actions contain NaN or inf for environments {bad.nonzero()[:10, 0].tolist()}")
+        self.last_actions.copy_(self.actions)
+        self.actions.copy_(a.clamp(-cfg.clip_actions, cfg.clip_actions))
+        if cfg.push_robots and self.common_step % self.push_every == 0 and self.common_step > 0:
+            eng.qvel[:, :2] = self._uniform(-cfg.max_push_vel_xy, cfg.max_push_vel_xy, (self.num_envs, 2))
+        eng.ctrl[:] = self.default_dof_pos + cfg.action_scale * self.actions
+        substeps = None
+        if self.record_substeps:
+            unstable, substeps = self._step_recording()
+        else:
+            unstable = eng.step(cfg.decimation).to(self.sim_device)
+        self.common_step += 1
         self.episode_length += 1
         st = self._state()
-        rewards, terms = self._rewards(st)
-        terminated = st["base_contact"] | (st["tilt"] > cfg.terminate_tilt_rad)
+        contact_filt = st.contacts | self.last_contacts  # legged_gym filters contacts over two steps
+        self.last_contacts = st.contacts.clone()
+        st.first_contact = (self.feet_air_time > 0.0) & contact_filt
+        self.feet_air_time += self.dt
+        st.feet_air_time = self.feet_air_time
+        terminated = st.extra["base_contact"]
+        if cfg.terminate_tilt_rad > 0:
+            terminated = terminated | (st.extra["tilt"] > cfg.terminate_tilt_rad)
         time_outs = self.episode_length >= self.max_episode_length
-        terminated &= ~unstable
-        time_outs &= ~(terminated | unstable)
-        rewards = rewards + self.reward_scales.get("termination", 0.0) * (terminated & ~time_outs)
-        rewards[unstable] = 0.0
+        terminated = terminated & ~unstable
+        time_outs = time_outs & ~(terminated | unstable)
+        st.terminated = terminated
+        rewards, terms = task.compute_rewards(st, self.reward_scales, cfg)
+        self.feet_air_time *= ~contact_filt
+        rewards = torch.where(unstable, torch.zeros_like(rewards), rewards)
         dones = terminated | time_outs | unstable
         self.episode_return += rewards
         for k, v in terms.items():
             self.episode_sums[k] += v
-        info = self._info(st, terms, time_outs, unstable)
-        self.last_dof_vel[:] = st["dof_vel"]
-        self.last_base_vel[:] = st["base_vel_w"]
-        # heading command and command resampling (legged_gym's post-physics order)
-        resample = np.flatnonzero(self.episode_length % self.resample_every == 0)
-        self._resample_commands(resample)
-        if cfg.heading_command:
-            self.commands[:, 2] = np.clip(0.5 * wrap_angle(self.commands[:, 3] - st["yaw"]), -1.0, 1.0)
+        info = self._info(st, terms, time_outs, unstable, substeps)
+        self.last_dof_vel.copy_(st.dof_vel)
+        self.last_base_vel.copy_(st.extra["base_vel_w"])
+        # command resampling and the heading command (legged_gym's post-physics order)
+        self._resample_commands((self.episode_length % self.resample_every == 0).nonzero()[:, 0])
+        if cfg.heading_command and self.fixed_commands is None:
+            self.commands[:, 2] = (0.5 * wrap_angle(self.commands[:, 3] - st.extra["yaw"])).clamp(-1.0, 1.0)
         next_obs = self._observe(st)
         next_obs[unstable] = 0.0
-        ids = np.flatnonzero(dones)
-        if ids.size:
+        ids = dones.nonzero()[:, 0]
+        obs = next_obs
+        if ids.numel():
             info["episode"] = self._finish_episodes(ids, st)
             self._reset_envs(ids)
-            obs = next_obs.copy()
-            fresh = {k: v[ids] for k, v in self._state().items()}  # only the reset robots
-            obs[ids] = self._observe(fresh, ids)
-        else:
-            obs = next_obs
-        info["next_obs"] = self._to_torch(next_obs)
-        return (self._to_torch(obs), self._to_torch(rewards), self._to_torch(dones.astype(np.float32)), info)
+            obs = next_obs.clone()
+            obs[ids] = self._observe(self._state(ids), ids)
+        info["next_obs"] = self._out(next_obs)
+        return self._out(obs), self._out(rewards), self._out(dones), info
 
-    def _state(self) -> dict:
-        """Everything the rewards, observations and metrics need, in numpy."""
-        q, v = self.qpos, self.qvel
-        quat = q[:, 3:7] / np.linalg.norm(q[:, 3:7], axis=1, keepdims=True).clip(1e-9)
+    def _step_recording(self):
+        """One substep at a time; every substep's torques and accelerations (evaluation)."""
+        eng, h = self.engine, self.model.opt.timestep
+        unstable = torch.zeros(self.num_envs, dtype=torch.bool, device=self.sim_device)
+        tau, jacc, bacc = [], [], []
+        qv = eng.qvel.clone()
+        for _ in range(self.cfg.decimation):
+            unstable |= eng.step(1).to(self.sim_device)
+            new = eng.qvel.clone()
+            tau.append(eng.actuator_force.clone())
+            jacc.append((new[:, 6:] - qv[:, 6:]) / h)  # eq. (20) at the simulation step
+            bacc.append((new[:, :3] - qv[:, :3]) / h)  # world-frame base acceleration
+            qv = new
+        return unstable, dict(torques=torch.stack(tau, 1), joint_acc=torch.stack(jacc, 1),
+                              base_lin_acc=torch.stack(bacc, 1), dt=h)
+
+    def _state(self, ids: torch.Tensor | None = None) -> task.State:
+        """A `task.State` of every robot, or of the robots `ids` (then every field holds their rows)."""
+        eng = self.engine
+        sel = (lambda x: x) if ids is None else (lambda x: x[ids])  # noqa: E731
+        q, v, sd = sel(eng.qpos), sel(eng.qvel), sel(eng.sensordata)
+        quat = q[:, 3:7] / q[:, 3:7].norm(dim=1, keepdim=True).clamp(min=1e-9)
         R = quat_to_mat(quat)
-        base_vel_w = v[:, :3]
         roll, pitch, yaw = roll_pitch_yaw(quat)
-        sd = self.sensordata
-        contacts = sd[:, self._s_feet] > 1.0
-        return dict(
-            pos=q[:, :3].copy(), R=R, roll=roll, pitch=pitch, yaw=yaw,
-            tilt=np.arccos(np.clip(R[:, 2, 2], -1.0, 1.0)),
-            base_vel_w=base_vel_w.copy(),
-            lin_vel=np.einsum("nji,nj->ni", R, base_vel_w),  # R^T v: body-frame linear velocity
-            ang_vel=v[:, 3:6].copy(),  # MuJoCo's free-joint angular velocity is in the body frame
+        base_vel_w = v[:, :3]
+        return task.State(
+            lin_vel=torch.einsum("nji,nj->ni", R, base_vel_w),  # R^T v: body-frame linear velocity
+            ang_vel=v[:, 3:6],  # MuJoCo's free-joint angular velocity is in the body frame
             gravity=-R[:, 2, :],  # R^T (0, 0, -1)
-            dof_pos=q[:, 7:].copy(), dof_vel=v[:, 6:].copy(),
-            torques=self.actuator_force.copy(),
-            contacts=contacts,
-            base_contact=sd[:, self._s_base] > self.cfg.base_contact_force,
-            knee_contacts=(sd[:, self._s_knees] > 0.1).sum(axis=1),
+            dof_pos=q[:, 7:], dof_vel=v[:, 6:], torques=sel(eng.actuator_force),
+            contacts=sd[:, self._s_feet] > 1.0,
+            knee_contacts=(sd[:, self._s_knees] > 0.1).sum(dim=1),
+            commands=sel(self.commands), actions=sel(self.actions), last_actions=sel(self.last_actions),
+            last_dof_vel=sel(self.last_dof_vel), feet_air_time=sel(self.feet_air_time),
+            first_contact=torch.zeros_like(sel(self.last_contacts)), dt=self.dt,
+            extra=dict(pos=q[:, :3], roll=roll, pitch=pitch, yaw=yaw, base_vel_w=base_vel_w,
+                       tilt=torch.arccos(R[:, 2, 2].clamp(-1.0, 1.0)), base_contact=sd[:, self._s_base] > self.cfg.base_contact_force),
         )
 
-    def _rewards(self, st: dict) -> tuple[np.ndarray, dict]:
-        """legged_gym's reward terms, each already multiplied by scale * dt."""
-        cfg, cmd = self.cfg, self.commands
-        contact_filt = st["contacts"] | self.last_contacts
-        self.last_contacts = st["contacts"]
-        first_contact = (self.feet_air_time > 0.0) & contact_filt
-        self.feet_air_time += self.dt
-        moving = np.linalg.norm(cmd[:, :2], axis=1) > 0.1
-        raw = dict(
-            tracking_lin_vel=np.exp(-np.sum((cmd[:, :2] - st["lin_vel"][:, :2]) ** 2, axis=1) / cfg.tracking_sigma),
-            tracking_ang_vel=np.exp(-(cmd[:, 2] - st["ang_vel"][:, 2]) ** 2 / cfg.tracking_sigma),
-            lin_vel_z=st["lin_vel"][:, 2] ** 2,
-            ang_vel_xy=np.sum(st["ang_vel"][:, :2] ** 2, axis=1),
-            orientation=np.sum(st["gravity"][:, :2] ** 2, axis=1),
-            torques=np.sum(st["torques"] ** 2, axis=1),
-            dof_acc=np.sum(((self.last_dof_vel - st["dof_vel"]) / self.dt) ** 2, axis=1),
-            feet_air_time=np.sum((self.feet_air_time - cfg.feet_air_time_target) * first_contact, axis=1) * moving,
-            collision=st["knee_contacts"].astype(np.float64),
-            action_rate=np.sum((self.last_actions - self.actions) ** 2, axis=1),
-        )
-        self.feet_air_time *= ~contact_filt
-        terms = {k: raw[k] * self.reward_scales[k] for k in self.reward_names if k != "termination"}
-        total = sum(terms.values()) if terms else np.zeros(self.num_envs)
-        if cfg.only_positive_rewards:
-            total = np.clip(total, 0.0, None)
-        return total, terms
+    def height_scan(self, st: task.State) -> torch.Tensor:
+        """Terrain heights under the scan grid around each robot, [N, 187] (MuJoCo's surface),
+        in float32 (the scan is the largest array of a step; float32 halves its cost)."""
+        f32 = torch.float32
+        x, y = task.scan_points(st.extra["pos"].to(f32), st.extra["yaw"].to(f32), *self.scan_grid)
+        return self.terrain.height_at_torch(x, y)
 
-    def _observe(self, st: dict | None = None, ids: np.ndarray | None = None) -> np.ndarray:
-        """The 235-value observation of legged_gym (48 proprioceptive + 187 scan),
-        of every robot, or of the robots `ids` only (then `st` holds their rows)."""
-        st = st or self._state()
-        sel = slice(None) if ids is None else ids
-        s = OBS_SCALES
-        obs = np.concatenate([
-            st["lin_vel"] * s["lin_vel"], st["ang_vel"] * s["ang_vel"], st["gravity"],
-            self.commands[sel, :3] * np.array([s["lin_vel"], s["lin_vel"], s["ang_vel"]]),
-            (st["dof_pos"] - DEFAULT_JOINT_ANGLES) * s["dof_pos"], st["dof_vel"] * s["dof_vel"],
-            self.actions[sel], self._height_scan(st),
-        ], axis=1)
+    def _observe(self, st: task.State, ids: torch.Tensor | None = None) -> torch.Tensor:
+        """The 235-value observation of the robots in `st`, with noise when add_noise."""
+        scan = task.height_scan(st.extra["pos"][:, 2].to(torch.float32), self.height_scan(st))
+        obs = task.observation(st, scan, self.obs_scales, self.default_dof_pos)
         if self.cfg.add_noise:
-            obs += self._noise_vec * self.rng.uniform(-1.0, 1.0, obs.shape)
+            u = torch.rand(obs.shape, generator=self.rng, dtype=torch.float32).to(obs.device)
+            obs += self.noise_vec * (2.0 * u - 1.0)
         return obs
 
-    def scan_points(self, st: dict) -> tuple[np.ndarray, np.ndarray]:
-        """World x, y [N, 187] of the height-scan grid, turned with the base's yaw."""
-        gx, gy = _SCAN_GX, _SCAN_GY
-        c, s = np.cos(st["yaw"])[:, None], np.sin(st["yaw"])[:, None]
-        return st["pos"][:, :1] + c * gx - s * gy, st["pos"][:, 1:2] + s * gx + c * gy
-
-    def _height_scan(self, st: dict) -> np.ndarray:
-        if self.terrain.name == "flat":
-            h = np.zeros((st["pos"].shape[0], NUM_SCAN))
-        else:
-            h = self.terrain.height_at(*self.scan_points(st))
-        return np.clip(st["pos"][:, 2:3] - 0.5 - h, -1.0, 1.0) * OBS_SCALES["height"]
-
-    def _make_noise_vec(self) -> np.ndarray:
-        n, s = NOISE_SCALES, OBS_SCALES
-        parts = [np.full(3, n["lin_vel"] * s["lin_vel"]), np.full(3, n["ang_vel"] * s["ang_vel"]),
-                 np.full(3, n["gravity"]), np.zeros(3), np.full(12, n["dof_pos"] * s["dof_pos"]),
-                 np.full(12, n["dof_vel"] * s["dof_vel"]), np.zeros(12), np.full(NUM_SCAN, n["height"] * s["height"])]
-        return np.concatenate(parts) * self.cfg.noise_level
-
     # ------------------------------------------------------------------ info
-    def _info(self, st, terms, time_outs, unstable) -> dict:
+    def _info(self, st: task.State, terms, time_outs, unstable, substeps) -> dict:
         self.unstable_count += int(unstable.sum())
-        t = self._to_torch
-        return dict(
-            time_outs=t(time_outs.astype(np.float32)),
-            reward_terms={k: t(v) for k, v in terms.items()},
-            torques=t(st["torques"]), joint_vel=t(st["dof_vel"]),
-            joint_acc=t((st["dof_vel"] - self.last_dof_vel) / self.dt),
-            base_ang_vel=t(st["ang_vel"]),
-            base_lin_acc=t((st["base_vel_w"] - self.last_base_vel) / self.dt),
-            base_pitch=t(st["pitch"]), base_roll=t(st["roll"]),
+        o = self._out
+        info = dict(
+            time_outs=o(time_outs),
+            reward_terms={k: o(v) for k, v in terms.items()},
+            torques=o(st.torques), joint_vel=o(st.dof_vel),
+            joint_acc=o((st.dof_vel - self.last_dof_vel) / self.dt),
+            base_lin_vel=o(st.lin_vel), base_ang_vel=o(st.ang_vel),
+            base_lin_acc=o((st.extra["base_vel_w"] - self.last_base_vel) / self.dt),
+            base_pitch=o(st.extra["pitch"]), base_roll=o(st.extra["roll"]),
             unstable=int(unstable.sum()), unstable_total=self.unstable_count,
-            terrain_level=float(self.levels.mean()),
+            terrain_level=float(self.levels.double().mean()),
         )
+        if substeps is not None:
+            info["substeps"] = {k: (o(v) if torch.is_tensor(v) else v) for k, v in substeps.items()}
+        return info
 
-    def _finish_episodes(self, ids: np.ndarray, st: dict) -> dict:
-        """Per-episode figures of the robots `ids`, then the curriculum update."""
-        distance = np.linalg.norm(st["pos"][ids, :2] - self.origins[ids, :2], axis=1)
-        speed = np.linalg.norm(self.commands[ids, :2], axis=1)
-        ep = dict(ids=ids, length=self.episode_length[ids].copy(), ret=self.episode_return[ids].copy(),
-                  terms={k: v[ids].copy() for k, v in self.episode_sums.items()}, distance=distance)
+    def _finish_episodes(self, ids: torch.Tensor, st: task.State) -> dict:
+        """Per-episode figures of the robots `ids` (numpy), then the curriculum update."""
+        distance = (st.extra["pos"][ids, :2] - self.origins[ids, :2]).norm(dim=1)
+        speed = self.commands[ids, :2].norm(dim=1)
+        np_ = lambda x: x.cpu().numpy().copy()  # noqa: E731
+        ep = dict(ids=np_(ids), length=np_(self.episode_length[ids]), ret=np_(self.episode_return[ids]),
+                  terms={k: np_(v[ids]) for k, v in self.episode_sums.items()}, distance=np_(distance))
         self.update_curriculum(ids, distance, speed)
         return ep
 
     # ------------------------------------------------------------------ state
-    _SIM_FIELDS = ("time", "qpos", "qvel", "act", "qacc_warmstart", "ctrl")
-    _ARRAYS = ("levels", "origins", "commands", "actions", "last_actions", "last_dof_vel", "last_base_vel",
-               "feet_air_time", "last_contacts", "episode_length", "episode_return", "expected_time")
+    _TENSORS = ("levels", "origins", "commands", "actions", "last_actions", "last_dof_vel", "last_base_vel",
+                "feet_air_time", "last_contacts", "episode_length", "episode_return")
 
     def state_dict(self) -> dict:
         """Everything a bit-exact resume needs: simulation rows, bookkeeping, RNG."""
-        sd = {f"sim.{k}": self.batch.bind(k).copy() for k in self._SIM_FIELDS}
-        sd.update({k: getattr(self, k).copy() for k in self._ARRAYS})
-        sd.update({f"sum.{k}": v.copy() for k, v in self.episode_sums.items()})
-        sd["rng"] = self.rng.bit_generator.state
-        sd["unstable_count"] = self.unstable_count
-        sd["friction"] = None if self.friction is None else self.friction.copy()
+        sd = {f"sim.{k}": v for k, v in self.engine.state_dict().items()}
+        sd.update({k: getattr(self, k).cpu().clone() for k in self._TENSORS})
+        sd.update({f"sum.{k}": v.cpu().clone() for k, v in self.episode_sums.items()})
+        sd.update(rng=self.rng.get_state(), unstable_count=self.unstable_count, common_step=self.common_step,
+                  fixed_commands=None if self.fixed_commands is None else self.fixed_commands.cpu().clone())
         return sd
 
     def load_state_dict(self, sd: dict) -> None:
-        for k in self._SIM_FIELDS:
-            self.batch.bind(k)[:] = sd[f"sim.{k}"]
-        for k in self._ARRAYS:
-            getattr(self, k)[...] = sd[k]
+        self.engine.load_state_dict({k[4:]: v for k, v in sd.items() if k.startswith("sim.")})
+        for k in self._TENSORS:
+            getattr(self, k).copy_(sd[k])
         for k, v in self.episode_sums.items():
-            v[:] = sd[f"sum.{k}"]
-        self.rng.bit_generator.state = sd["rng"]
-        self.unstable_count = sd["unstable_count"]
-        if self.friction is not None:
-            self.friction[:] = sd["friction"]
+            v.copy_(sd[f"sum.{k}"])
+        self.rng.set_state(sd["rng"])
+        self.unstable_count, self.common_step = sd["unstable_count"], sd["common_step"]
+        fc = sd["fixed_commands"]
+        self.fixed_commands = None if fc is None else fc.to(self.sim_device)
 
     def robot_qpos(self) -> np.ndarray:
         """A float64 numpy copy [N, nq] of every robot's generalised position (for rendering)."""
-        return np.array(self.qpos, dtype=np.float64)
+        return self.engine.qpos.detach().cpu().numpy().astype(np.float64, copy=True)
 
     def observe(self) -> torch.Tensor:
         """The current observation (without advancing the simulation)."""
-        return self._to_torch(self._observe())
-
-    def _to_torch(self, x: np.ndarray) -> torch.Tensor:
-        return torch.from_numpy(np.ascontiguousarray(x, dtype=np.float32)).to(self.device)
+        return self._out(self._observe(self._state()))

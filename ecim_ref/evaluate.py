@@ -18,59 +18,69 @@ import numpy as np
 import torch
 
 from . import metrics
-from .config import EnvConfig
+from .config import EVAL_OFF, EnvConfig
 from .env import AnymalEnv
 
 DEFAULT_COMMANDS = ((1.0, 0.0, 0.0), (0.5, 0.0, 0.0), (0.0, 0.0, 1.0), (-0.5, 0.0, 0.0),
                     (0.0, 0.5, 0.0), (0.7, 0.0, -0.5), (0.3, -0.3, 0.0), (0.0, 0.0, -1.0))
 """The fixed evaluation commands (vx m/s, vy m/s, yaw rate rad/s), cycled over the robots."""
 
+EVAL_SEED = 20261214
+"""Seed of the periodic evaluations' environment (terrain): the same for every run,
+variant and seed, so every evaluation of every run walks the same tiles."""
+
+SUBSTEP_KEYS = ("torques", "joint_acc", "base_lin_acc")
+"""Recorded at every physics substep (eqs. (20), (24), (25) at the simulation step)."""
+
 
 def rollout(policy, terrain: str, commands, seconds: float, seed: int, nthread: int = 2,
             device="cpu", env_cfg: EnvConfig | None = None, levels=None) -> dict:
-    """Run `policy(obs) -> actions` with one fixed command per robot.
+    """Run `policy(obs) -> actions` with one fixed command per robot, every
+    training randomisation off (`config.EVAL_OFF`).
 
     Returns per-robot figures: distance travelled (xy displacement, m), mean
     velocity error |v_xy - v_cmd| (m/s), mean yaw-rate error (rad/s), falls,
-    and the time series metrics.summarize_episode needs.
+    and the time series metrics.summarize_episode needs: per policy step
+    (reward, base_ang_vel, base_pitch, joint_vel) and per physics substep
+    (torques, joint_acc, base_lin_acc; `sim_dt`).
     """
     commands = np.asarray(commands, dtype=np.float64).reshape(-1, 3)
-    cfg = dataclasses.replace(env_cfg or EnvConfig(), curriculum=False, add_noise=False)
-    env = AnymalEnv(terrain, len(commands), seed=seed, nthread=nthread, device=device, cfg=cfg)
+    cfg = dataclasses.replace(env_cfg or EnvConfig(), **EVAL_OFF)
+    env = AnymalEnv(terrain, len(commands), seed=seed, nthread=nthread, device=device, cfg=cfg,
+                    record_substeps=True)
     n = env.num_envs
-    env.levels[:] = (np.arange(n) * cfg.num_rows) // n if levels is None else levels
-    env.origins[:] = env.terrain.origins[env.levels, env.cols]
-    obs = env.reset()
-    env.set_commands(commands, heading=False)
-    obs = env.observe()
+    env.set_levels((np.arange(n) * cfg.num_rows) // n if levels is None else levels)
+    env.set_commands(commands)
+    obs = env.reset()  # the fixed commands are in this first observation
     steps = int(round(seconds / env.dt))
-    start = env.qpos[:, :2].copy()
+    start = env.robot_qpos()[:, :2]
     offset = np.zeros((n, 2))  # displacement banked before a fall's reset
     falls = np.zeros(n, dtype=np.int64)
-    keys = ("torques", "joint_vel", "joint_acc", "base_ang_vel", "base_lin_acc", "base_pitch")
-    series = {k: [] for k in keys}
-    series["reward"], v_err, w_err = [], [], []
+    per_step = ("base_ang_vel", "base_pitch", "joint_vel")
+    series = {k: [] for k in per_step + SUBSTEP_KEYS + ("reward",)}
+    v_err, w_err = [], []
     with torch.no_grad():
         for _ in range(steps):
-            before = env.qpos[:, :2].copy()
+            before = env.robot_qpos()[:, :2]
             obs, rew, done, info = env.step(policy(obs))
-            for k in keys:
+            for k in per_step:
                 series[k].append(info[k].cpu().numpy())
+            for k in SUBSTEP_KEYS:  # [N, D, ...] -> D rows of [N, ...]
+                series[k].extend(np.moveaxis(info["substeps"][k].cpu().numpy(), 1, 0))
             series["reward"].append(rew.cpu().numpy())
-            nxt = info["next_obs"].cpu().numpy()
-            v_err.append(np.linalg.norm(nxt[:, 0:2] / 2.0 - commands[:, :2], axis=1))
-            w_err.append(np.abs(nxt[:, 5] / 0.25 - commands[:, 2]))
+            lin, ang = info["base_lin_vel"].cpu().numpy(), info["base_ang_vel"].cpu().numpy()
+            v_err.append(np.linalg.norm(lin[:, :2] - commands[:, :2], axis=1))
+            w_err.append(np.abs(ang[:, 2] - commands[:, 2]))
             d = done.cpu().numpy().astype(bool)
             timeout = info["time_outs"].cpu().numpy().astype(bool)
             falls += d & ~timeout
             if d.any():  # bank the distance walked before the reset, restart from the new spawn
                 offset[d] += before[d] - start[d]
-                start[d] = env.qpos[d, :2]
-                env.set_commands(commands, heading=False)
-    distance = np.linalg.norm(offset + env.qpos[:, :2] - start, axis=1)
+                start[d] = env.robot_qpos()[d, :2]
+    distance = np.linalg.norm(offset + env.robot_qpos()[:, :2] - start, axis=1)
     out = {k: np.stack(v) for k, v in series.items()}
     out.update(distance=distance, vel_error=np.mean(v_err, axis=0), yaw_error=np.mean(w_err, axis=0),
-               falls=falls, commands=commands, dt=env.dt)
+               falls=falls, commands=commands, dt=env.dt, sim_dt=cfg.sim_dt)
     return out
 
 
@@ -81,9 +91,11 @@ def evaluate_policy(policy, terrain: str, num_episodes: int, seconds: float, see
     r = rollout(policy, terrain, cmds, seconds, seed, nthread, device, env_cfg)
     per_robot = []
     for e in range(num_episodes):
-        arrays = {k: r[k][:, e] for k in ("torques", "joint_vel", "joint_acc", "base_ang_vel", "base_lin_acc")}
+        arrays = {k: r[k][:, e] for k in ("torques", "joint_acc", "base_ang_vel", "base_lin_acc")}
         arrays["pitch"], arrays["reward"] = r["base_pitch"][:, e], r["reward"][:, e]
-        per_robot.append(metrics.summarize_episode(arrays, r["dt"]))
+        m = metrics.summarize_episode(arrays, r["sim_dt"])
+        m["steps"] = int(r["reward"].shape[0])  # policy steps (the substep series are decimation times longer)
+        per_robot.append(m)
     out = {k: float(np.mean([m[k] for m in per_robot])) for k in per_robot[0]}
     out.update(distance=float(r["distance"].mean()), vel_error=float(r["vel_error"].mean()),
                yaw_error=float(r["yaw_error"].mean()), falls=int(r["falls"].sum()))
@@ -100,7 +112,7 @@ def make_evaluator(out_dir=None):
         was_training = ac.training
         ac.eval()
         row = evaluate_policy(ac.act_inference, cfg.terrain, b.eval_episodes, b.eval_seconds,
-                              trainer.eval_seed, cfg.nthread, trainer.device, cfg.env)
+                              EVAL_SEED, cfg.nthread, trainer.device, cfg.env)
         ac.train(was_training)
         return {"iteration": trainer.iteration, "env_steps": trainer.env_steps, **row}
 

@@ -60,6 +60,7 @@ from dataclasses import dataclass
 import mujoco
 
 import numpy as np
+import torch
 
 from .config import TERRAINS  # noqa: F401 (the one definition lives in config.py)
 
@@ -170,6 +171,50 @@ class Terrain:
         lower = h00 + (h10 - h00) * u + (h11 - h10) * v   # triangle (00, 10, 11), u >= v
         upper = h00 + (h11 - h01) * u + (h01 - h00) * v   # triangle (00, 01, 11), v > u
         return np.where(u >= v, lower, upper)
+
+    @functools.cached_property
+    def constant_height(self) -> float | None:
+        """The height of a terrain whose grid is one constant (flat), else None."""
+        lo, hi = float(self.heights.min()), float(self.heights.max())
+        return lo if lo == hi else None
+
+    @functools.cached_property
+    def _cell_planes(self) -> np.ndarray:
+        """[cells, 5] per grid cell (i, j): h00 and the slopes (du, dv) of its two
+        triangles, (h10 - h00, h11 - h10) for u >= v and (h11 - h01, h01 - h00) else."""
+        h = self.heights.astype(np.float64)
+        h00, h10, h01, h11 = h[:-1, :-1], h[1:, :-1], h[:-1, 1:], h[1:, 1:]
+        planes = np.stack([h00, h10 - h00, h11 - h10, h11 - h01, h01 - h00], axis=-1)
+        return planes.reshape(-1, 5)
+
+    @functools.cached_property
+    def _torch_planes(self) -> dict:
+        """`_cell_planes` as torch tensors, one per (device, dtype) asked for."""
+        return {}
+
+    def height_at_torch(self, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+        """`height_at` in torch, on x's device and dtype (the height scan of env.py).
+
+        The same surface as `height_at`: each cell's two triangles, looked up
+        from a per-cell table of their planes (one gather instead of four).
+        """
+        if self.constant_height is not None:  # e.g. flat: every cell is the same plane
+            return torch.full_like(x, self.constant_height)
+        key = (x.device, x.dtype)
+        if key not in self._torch_planes:
+            self._torch_planes[key] = torch.as_tensor(self._cell_planes, dtype=x.dtype, device=x.device)
+        planes = self._torch_planes[key]
+        nx, ny = self.heights.shape
+        inv = 1.0 / self.horizontal_scale
+        gx = (x + self.border).mul_(inv).clamp_(0, nx - 1)
+        gy = (y + self.border).mul_(inv).clamp_(0, ny - 1)
+        i = gx.long().clamp_(max=nx - 2)  # floor: gx >= 0
+        j = gy.long().clamp_(max=ny - 2)
+        u, v = gx.sub_(i), gy.sub_(j)
+        p = planes[i.mul_(ny - 1).add_(j)]  # [..., 5] of cell (i, j)
+        lower = p[..., 1] * u + p[..., 2] * v  # triangle (00, 10, 11), u >= v
+        upper = p[..., 3] * u + p[..., 4] * v  # triangle (00, 01, 11), v > u
+        return torch.where(u >= v, lower, upper).add_(p[..., 0])
 
     def tile_of(self, x, y) -> tuple[np.ndarray, np.ndarray]:
         """(row, col) of the tile under world (x, y), clipped to the grid of tiles."""

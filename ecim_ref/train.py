@@ -118,7 +118,7 @@ class Trainer:
                 self.obs = obs
         self.env_steps += self.budget.num_steps * self.budget.num_envs
         row = dict(episodes=int(sum(len(r) for r in ep_ret)), unstable=unstable,
-                   terrain_level=float(env.levels.mean()))
+                   terrain_level=float(env.levels.double().mean()))
         if ep_ret:
             row["mean_return"] = float(np.concatenate(ep_ret).mean())
             row["mean_episode_length"] = float(np.concatenate(ep_len).mean())
