@@ -12,9 +12,10 @@ Key equations
 This module is where the pieces meet: `ppo.py`, `entropy.py`, `smooth.py` and
 `intrinsic.py` know nothing of each other. `Objective` plugs them into the
 shared training loop (train.py) through four hooks: the rewards that GAE sees
-(eq. 15), the entropy weight (beta_t, eqs 5-7), the extra loss added to each
-PPO minibatch (eq. 10), and the training of the intrinsic models after the
-update. Plain PPO is the same object with every module off and a constant
+(eq. 15, `intrinsic.combined_reward`), the entropy weight (beta_t, eqs 5-6),
+the loss minimised on each PPO minibatch (eq. 16, `total_loss`, which adds
+eq. (10) and eq. (7) to eq. (4)), and the training of the intrinsic models
+after the update. Plain PPO is the same object with every module off and a constant
 entropy weight of 0.01; each ablation switches off exactly one module.
 
 What the paper leaves open and what we chose
@@ -37,9 +38,10 @@ from __future__ import annotations
 import torch
 
 from .config import ECIMConfig, PPOConfig
-from .entropy import AdaptiveEntropy, DiscountedReturnTracker, r_max_from_step_bound
-from .intrinsic import IMDEEM
+from .entropy import AdaptiveEntropy, DiscountedReturnTracker, entropy_term, r_max_from_step_bound
+from .intrinsic import IMDEEM, combined_reward
 from .smooth import MCRF
+from .ppo import entropy_bonus_loss
 from .task import obs_indices
 
 PROPRIO_PARTS = ("lin_vel", "ang_vel", "gravity", "dof_pos", "dof_vel")
@@ -48,15 +50,16 @@ NOVELTY_STATES = {"proprio": obs_indices(*PROPRIO_PARTS), "scan": obs_indices("h
 """ECIM's novelty state: named parts of task.OBS_LAYOUT (not the commands nor the last action)."""
 
 
-def total_loss(L_ppo: torch.Tensor, L_T: torch.Tensor, L_S: torch.Tensor, entropy: torch.Tensor,
-               lambda_T: float, lambda_S: float, beta_t: float) -> torch.Tensor:
+def total_loss(L_ppo: torch.Tensor, L_smooth: torch.Tensor, entropy: torch.Tensor, beta_t: float) -> torch.Tensor:
     """Eq. (16): L = L^PPO(r~) + lambda_T L_T + lambda_S L_S - beta_t E[H].
 
-    `ppo.ppo_update` assembles exactly this sum per minibatch (L^PPO from
-    eqs (2)-(4), -beta_t H through `entropy_coef`, the smoothness terms
-    through `extra_loss`); this function states it in one line.
+    The loss every ECIM variant minimises on each PPO minibatch (`ppo_update`
+    receives it as `Objective.loss`). L_ppo is eq. (4) from eqs (2)-(3) on the
+    advantages of r~ (eq. 15); L_smooth is eq. (10) (`smooth.MCRF`, 0 without
+    MCRF); the entropy term is eq. (7) (`entropy.entropy_term`) with beta_t of
+    eq. (6), or the constant coefficient without AECPOM.
     """
-    return L_ppo + lambda_T * L_T + lambda_S * L_S - beta_t * entropy.mean()  # eq. (16)
+    return L_ppo + L_smooth + entropy_term(beta_t, entropy)  # eq. (16)
 
 
 def r_max_for(env, gamma: float) -> float:
@@ -101,12 +104,17 @@ class Objective:
         """beta_t (eq. 6) with AECPOM, else PPO's constant coefficient."""
         return self.aecpom.beta_t if self.aecpom is not None else self.ppo_cfg.entropy_coef
 
-    @property
-    def extra_loss(self):
-        """lambda_T L_T + lambda_S L_S (eq. 10) per minibatch, or None."""
+    def loss_fn(self):
+        """The minibatch loss `ppo_update` minimises: eq. (16) for the ECIM variants
+        (`loss`), PPO's entropy-bonus loss for plain PPO."""
+        return entropy_bonus_loss if self.cfg is None else self.loss
+
+    def loss(self, L_ppo: torch.Tensor, entropy: torch.Tensor, beta_t: float, ac, batch) -> tuple[torch.Tensor, dict]:
+        """Eq. (16) on one minibatch: `total_loss` with L_smooth from MCRF (eqs (8)-(10))."""
         if self.mcrf is None:
-            return None
-        return lambda ac, batch: self.mcrf(ac.policy_mean, batch, self.generator)
+            return total_loss(L_ppo, torch.zeros((), device=L_ppo.device), entropy, beta_t), {}
+        L_smooth, stats = self.mcrf(ac.policy_mean, batch, self.generator)  # eq. (10)
+        return total_loss(L_ppo, L_smooth, entropy, beta_t), stats
 
     def process_rollout(self, storage) -> dict:
         """Eq. (15): add the intrinsic rewards to the stored extrinsic ones."""
@@ -118,7 +126,7 @@ class Objective:
         s, s_next = storage.obs[..., self.idx], storage.next_obs[..., self.idx]
         with torch.no_grad():
             r = self.imdeem.rewards(s, storage.actions, s_next, storage.dones)
-        storage.rewards += r["r_int"]  # r~ = r + r_icm + r_rnd + r_cnt
+        storage.rewards = combined_reward(storage.rewards, r["r_icm"], r["r_rnd"], r["r_cnt"])  # eq. (15)
         for k in ("r_icm", "r_rnd", "r_cnt"):
             if k in r:
                 logs[f"{k}_mean"], logs[f"{k}_std"] = float(r[k].mean()), float(r[k].std())

@@ -47,13 +47,27 @@ What the paper leaves open and what we chose
   R_max = r_step_max * (1 - gamma^H) / (1 - gamma).  The caller derives
   r_step_max from the environment's positive reward scales.  This bound is
   loose, so R_t / R_max stays well below 1 in practice.
-* Defaults (used by `AdaptiveEntropy`): beta_max = 0.02 (twice PPO's 0.01, so
-  the decay schedule crosses PPO's constant at R_t = R_max / 2), beta_min =
-  0.001 (keeps the Gaussian's std from collapsing), tau = 200 episodes (with
-  2048-4096 environments and 1000-step episodes, 50-100 episodes end per
-  24-step PPO iteration, so the window spans 2-4 iterations; early on, when
-  falls end episodes quickly, it spans less).  The paper says only that
-  {beta_max, tau} were found by grid search.
+* Defaults (`config.ECIMConfig`, and `AdaptiveEntropy`'s): beta_max = 0.01,
+  PPO's constant coefficient, so the decay schedule starts at PPO's value
+  and anneals from there; beta_min = 0.001 (keeps the Gaussian's std from
+  collapsing); tau = 200 episodes (with 1024-4096 environments and
+  1000-step episodes, tens of episodes end per 24-step PPO iteration, so the
+  window spans a few iterations; early on, when falls end episodes quickly,
+  it spans less).  The first default, beta_max = 0.02, was measured together
+  with intrinsic weights ten times today's: the action std grew and
+  learning stalled; 50-iteration probes put most of the blame on the
+  intrinsic weights (PAPER_NOTES.md).  With beta_max = PPO's coefficient,
+  AECPOM can only anneal; the grid search of Sec. 3.4 (`sweep.py`) tries
+  larger beta_max, which is what the text asks for (more exploration early).
+  The paper says only that {beta_max, tau} were found by grid search.
+* R_t's returns come from the training episodes (the discounted extrinsic
+  return of every episode that ends, pooled over the robots), not from the
+  periodic evaluations: beta_t must follow the policy every iteration, and
+  evaluations run every 50.  Under the terrain curriculum a promotion to a
+  harder row lowers these returns and so raises beta_t again: more
+  exploration when the task gets harder, which is the text's intent.  The
+  learning-speed metrics, by contrast, come from the evaluations
+  (PAPER_NOTES.md).
 * Sign convention.  Eq. (4) writes L^PPO = L^CLP + c1 L^VF, mixing an objective
   to maximise with a loss to minimise.  We treat every term as a loss to
   minimise; `entropy_term` returns -beta_t * mean(H), which, when minimised,
@@ -196,7 +210,7 @@ class AdaptiveEntropy:
 
     SCHEDULES = ("decay", "paper", "constant")
 
-    def __init__(self, schedule: str = "decay", beta_max: float = 0.02, beta_min: float = 0.001,
+    def __init__(self, schedule: str = "decay", beta_max: float = 0.01, beta_min: float = 0.001,
                  tau: int = 200, R_max: float = 1.0, beta_const: float = 0.01):
         if schedule not in self.SCHEDULES:
             raise ValueError(f"schedule must be one of {self.SCHEDULES}, got {schedule!r}")

@@ -18,10 +18,13 @@ What the paper leaves open and what we chose
 --------------------------------------------
 * ICM (Pathak et al. 2017) with continuous actions: g regresses a_t (MSE);
   loss (1 - beta) L_inv + beta L_fwd, beta = 0.2; L_fwd = 0.5 mean((f -
-  phi(s'))^2) with phi(s') detached.  On a done step s_{t+1} is either the
-  next episode's first observation (what legged_gym's step returns) or the
-  terminal state; either way r^icm = 0 there (no curiosity bonus for
-  falling) and the pair is not trained on.
+  phi(s'))^2) with phi(s') detached.  Done steps: the training loop stores
+  the true terminal state as s_{t+1}, so on a done step eq. (11) would
+  measure the surprise of the transition into a fall, the most surprising
+  transition a walking robot makes: r^icm = 0 there (no curiosity bonus for
+  falling) and the pair is not trained on.  RND and the counts score s_t, a
+  state the robot really reached before the last step, so they are paid on
+  done steps too (only ICM's bonus depends on the terminal transition).
 * RND (Burda et al. 2018): fixed random target, predictor one layer deeper,
   inputs whitened by a running mean/std and clipped to +-5, error divided by
   the running std of a per-env discounted sum of intrinsic rewards.  That sum
@@ -51,14 +54,17 @@ What the paper leaves open and what we chose
   including the current visit, so an unseen state earns exactly eta_cnt
   (Bellemare's + 0.01 would give 10 eta).  Rewards use the counts from before
   the rollout; `update` adds its states afterwards.
-* Default eta, against legged_gym's ~0.02-0.03 task reward per policy step
-  (returns ~10-25 per episode); the paper gives none.  eta_icm = eta_rnd =
-  0.02: after normalisation the per-step value is ~0.04-0.15 (measured on
-  synthetic streams with 50-1000-step episodes), i.e. ~0.001-0.003 per step,
-  3-10 % of the task reward.  eta_cnt = 0.005: 0.005 for a new code (~20 %),
-  0.0016 at N = 9, 0.0005 at N = 99; ~1e5 samples per iteration over 2^16
-  codes make common codes stop paying quickly.  The bonuses can break ties in
-  exploration but cannot outweigh walking.
+* Default eta (`config.ECIMConfig`: eta_icm = eta_rnd = 0.002, eta_cnt =
+  0.0005), against legged_gym's ~0.02-0.03 task reward per policy step; the
+  paper gives none.  After normalisation the per-step ICM/RND value is
+  ~0.04-0.15 (measured on synthetic streams with 50-1000-step episodes), so
+  each bonus is ~1e-4-3e-4 per step, about 1 % of the task reward, and the
+  count bonus is 0.0005 for a new code and 0.00005 at N = 99.  The first
+  defaults were ten times larger (0.02, 0.02, 0.005, 3-10 % and ~20 % of the
+  task reward); with them ECIM's action std grew from 1.0 to 1.2-1.6 within
+  40 iterations on flat ground and learning stalled (PAPER_NOTES.md, "ECIM
+  with its first default weights stalled").  The class defaults below follow
+  the config.  The grid search of Sec. 3.4 (`sweep.py`) revisits them.
 
 References
 ----------
@@ -204,7 +210,7 @@ class ICM(_Learned):
     KEYS = ("beta", "eta_icm")
 
     def __init__(self, state_dim: int, act_dim: int, feature_dim: int = 64, hidden: int = 128,
-                 beta: float = 0.2, eta_icm: float = 0.02, lr: float = 1e-3):
+                 beta: float = 0.2, eta_icm: float = 0.002, lr: float = 1e-3):
         self.beta, self.eta_icm = float(beta), float(eta_icm)
         self.nets = nn.ModuleDict({"phi": _mlp(state_dim, hidden, feature_dim),
                                    "fwd": _mlp(feature_dim + act_dim, hidden, feature_dim),
@@ -228,9 +234,20 @@ class ICM(_Learned):
         f = self.nets["fwd"](torch.cat([self.nets["phi"](s), a], -1))
         return ((self.nets["phi"](s_next) - f) ** 2).sum(-1)
 
-    def reward(self, s, a, s_next) -> torch.Tensor:
-        """Eq. (11): r^icm = eta_icm ||phi(s_{t+1}) - f_psi(phi(s_t), a_t)||^2, no grad."""
-        return self.eta_icm * self.error(s, a, s_next)  # eta_icm ||phi(s') - f(phi(s), a)||^2
+    def reward(self, s, a, s_next, dones=None, normaliser=None) -> torch.Tensor:
+        """Eq. (11): r^icm = eta_icm ||phi(s_{t+1}) - f_psi(phi(s_t), a_t)||^2, no grad.
+
+        dones [T, N] (optional): the error is 0 on done steps (the transition
+        into a terminal state: no curiosity bonus for falling). normaliser
+        (optional, a `RewardNormaliser`): the error is divided by the running std
+        of its discounted sum before eta multiplies it (IMDEEM's setting).
+        """
+        e = self.error(s, a, s_next)  # ||phi(s') - f(phi(s), a)||^2
+        if dones is not None:
+            e = e * (~dones.bool()).to(e.dtype)  # 0 on done steps
+        if normaliser is not None:
+            e = normaliser(e, dones)
+        return self.eta_icm * e  # eta_icm ||phi(s') - f(phi(s), a)||^2
 
     def update(self, s, a, s_next, num_steps: int = 8, batch_size: int = 4096, generator=0,
                valid: torch.Tensor | None = None) -> dict:
@@ -255,7 +272,7 @@ class RND(_Learned):
 
     KEYS = ("eta_rnd", "obs_clip")
 
-    def __init__(self, state_dim: int, embed_dim: int = 64, hidden: int = 128, eta_rnd: float = 0.02,
+    def __init__(self, state_dim: int, embed_dim: int = 64, hidden: int = 128, eta_rnd: float = 0.002,
                  lr: float = 1e-3, gamma: float = 0.99, obs_clip: float = 5.0):
         self.eta_rnd, self.obs_clip, self.embed_dim = float(eta_rnd), float(obs_clip), int(embed_dim)
         self.nets = nn.ModuleDict({"target": _mlp(state_dim, hidden, embed_dim),
@@ -274,17 +291,17 @@ class RND(_Learned):
         """The norm of eq. (12): ||f_tgt(s) - f_pred(s)||^2 on the normalised s; shape = leading dims."""
         return self._sq_error(s)
 
-    def reward(self, s) -> torch.Tensor:
-        """Eq. (12) before reward normalisation: eta_rnd ||f_tgt(s_t) - f_pred(s_t)||^2."""
-        return self.eta_rnd * self.error(s)  # eta_rnd ||f_tgt(s) - f_pred(s)||^2
+    def reward(self, s, dones=None) -> torch.Tensor:
+        """Eq. (12): r^rnd = eta_rnd ||f_tgt(s_t) - f_pred(s_t)||^2 on the whitened s_t.
 
-    def normalise_rewards(self, raw: torch.Tensor, dones: torch.Tensor) -> torch.Tensor:
-        """raw [T, N] / running std of the per-env discounted intrinsic return (updates it)."""
-        return self.return_normaliser(raw, dones)
-
-    def reward_normalised(self, s: torch.Tensor, dones: torch.Tensor) -> torch.Tensor:
-        """Eq. (12) on a [T, N, D] rollout, Burda-normalised: eta_rnd * e / std(G_int)."""
-        return self.eta_rnd * self.normalise_rewards(self.error(s), dones)
+        With dones [T, N] (a rollout), Burda's normalisation: the error is divided
+        by the running std of its per-env discounted sum (which this updates),
+        then eta multiplies it. Without, the raw error times eta.
+        """
+        e = self.error(s)  # ||f_tgt(s) - f_pred(s)||^2
+        if dones is not None:
+            e = self.return_normaliser(e, dones)  # e / std(G_int)
+        return self.eta_rnd * e
 
     def update(self, s, num_steps: int = 8, batch_size: int = 4096, generator=0,
                update_obs_stats: bool = True) -> dict:
@@ -314,7 +331,7 @@ class PseudoCount(_Keyed):
 
     KEYS = ("A", "center", "counts", "n", "eta_cnt", "form", "hash_type", "count_offset")
 
-    def __init__(self, state_dim: int, num_bits: int = 16, eta_cnt: float = 0.005, form: str = "bellemare",
+    def __init__(self, state_dim: int, num_bits: int = 16, eta_cnt: float = 0.0005, form: str = "bellemare",
                  seed: int = 0, hash_type: str = "simhash", count_offset: float = 1.0):
         if form not in ("bellemare", "paper") or hash_type not in ("simhash", "identity") or not 1 <= num_bits <= 24:
             raise ValueError("form: bellemare|paper, hash_type: simhash|identity, num_bits in [1, 24]")
@@ -387,8 +404,8 @@ class IMDEEM:
     same rollout.  ICM and RND nets are initialised from the global torch RNG.
     """
 
-    def __init__(self, state_dim: int, act_dim: int, eta_icm: float = 0.02, eta_rnd: float = 0.02,
-                 eta_cnt: float = 0.005, use_icm: bool = True, use_rnd: bool = True, use_cnt: bool = True,
+    def __init__(self, state_dim: int, act_dim: int, eta_icm: float = 0.002, eta_rnd: float = 0.002,
+                 eta_cnt: float = 0.0005, use_icm: bool = True, use_rnd: bool = True, use_cnt: bool = True,
                  gamma: float = 0.99, num_bits: int = 16, count_form: str = "bellemare", lr: float = 1e-3,
                  normalise_icm: bool = True, batch_size: int = 4096, seed: int = 0):
         self.normalise_icm, self.batch_size = normalise_icm, int(batch_size)
@@ -405,9 +422,10 @@ class IMDEEM:
         return self
 
     def rewards(self, s, a, s_next, dones) -> dict:
-        """Eqs (11), (12), (14) and the intrinsic part of eq. (15) on a [T, N] rollout.
+        """Eqs (11), (12), (14) on a [T, N] rollout.
 
-        s, s_next: [T, N, D]; a: [T, N, A]; dones: [T, N] -> r_icm, r_rnd, r_cnt, r_int [T, N].
+        s, s_next: [T, N, D]; a: [T, N, A]; dones: [T, N] -> r_icm, r_rnd, r_cnt [T, N]
+        (zeros for a switched-off bonus); eq. (15) adds them to r_t (`combined_reward`).
 
         Updates the reward normalisers (and seeds RND's observation statistics
         from this batch while they are empty); counts are not changed.
@@ -415,16 +433,14 @@ class IMDEEM:
         zeros = torch.zeros(dones.shape, dtype=s.dtype, device=s.device)
         out = {"r_icm": zeros, "r_rnd": zeros, "r_cnt": zeros}
         if self.icm is not None:
-            e = self.icm.error(s, a, s_next) * (~dones.bool()).to(s.dtype)  # 0 on done steps
-            e = self.icm_normaliser(e, dones) if self.normalise_icm else e
-            out["r_icm"] = self.icm.eta_icm * e  # eq. (11), normalised
+            norm = self.icm_normaliser if self.normalise_icm else None
+            out["r_icm"] = self.icm.reward(s, a, s_next, dones, norm)  # eq. (11), 0 on done steps, normalised
         if self.rnd is not None:
             if self.rnd.obs_rms.count == 0:
                 self.rnd.obs_rms.update(s)
-            out["r_rnd"] = self.rnd.reward_normalised(s, dones)  # eq. (12), normalised
+            out["r_rnd"] = self.rnd.reward(s, dones)  # eq. (12), normalised
         if self.cnt is not None:
             out["r_cnt"] = self.cnt.reward(s).to(s.dtype)  # eq. (14)
-        out["r_int"] = out["r_icm"] + out["r_rnd"] + out["r_cnt"]  # eq. (15) minus r_t
         return out
 
     def update(self, s, a, s_next, dones=None, generator=None, epochs: float = 1.0) -> dict:

@@ -4,9 +4,10 @@ Paper section
 -------------
 Sec. 2.3 "Detailed Explanation of the PPO Objective", eqs (1)-(4), and Table 1
 (hyper-parameters). ECIM (Sec. 3) keeps this PPO and adds an adaptive entropy
-weight beta_t (passed here as ``entropy_coef``), smoothness losses (plugged in
-through ``extra_loss``) and intrinsic rewards (added to the rewards before
-``compute_returns``). This module knows nothing of those extras.
+weight beta_t (passed here as ``entropy_coef``), smoothness losses (its eq.
+(16) is the ``loss_fn`` that `ppo_update` receives) and intrinsic rewards
+(added to the rewards before ``compute_returns``). This module knows nothing
+of those extras.
 
 Key equations
 -------------
@@ -331,16 +332,27 @@ class RolloutStorage:
 # ----------------------------------------------------------------------------
 # The update
 # ----------------------------------------------------------------------------
+def entropy_bonus_loss(L_ppo, entropy, entropy_coef, actor_critic=None, batch=None):
+    """PPO's minibatch loss with a constant entropy bonus, L^PPO - c_ent E[H] (rsl_rl).
+
+    The default ``loss_fn`` of `ppo_update`; ECIM passes its eq. (16) instead
+    (`ecim.Objective.loss`). Returns (loss, dict of extra logged floats).
+    """
+    return L_ppo - entropy_coef * entropy.mean(), {}  # L^PPO - c_ent E[H]
+
+
 def ppo_update(actor_critic, optimizer, storage, *, generator, num_epochs=5, num_mini_batches=4,
                clip_param=0.2, value_loss_coef=1.0, entropy_coef=0.01, use_clipped_value_loss=True,
                desired_kl=0.01, schedule="adaptive", learning_rate=1e-3, max_grad_norm=1.0,
-               extra_loss=None):
-    """Epochs x minibatches of gradient steps on eqs (2)-(4) minus the entropy bonus.
+               loss_fn=entropy_bonus_loss):
+    """Epochs x minibatches of gradient steps on the loss ``loss_fn`` assembles.
 
-    Per minibatch: loss = -L^CLIP + c1 L^VF - entropy_coef * mean H + extra,
-    where entropy_coef is ECIM's beta_t and ``extra_loss(actor_critic, batch)
-    -> (tensor, dict of floats)`` adds e.g. the smoothness terms (the batch
-    then also holds "policy_mean", the minibatch's mu_theta(s) with its graph). With
+    Per minibatch: L^PPO = -L^CLIP + c1 L^VF (eqs (2)-(4)), then
+    ``loss_fn(L_ppo, entropy, entropy_coef, actor_critic, batch) -> (loss,
+    dict of floats)`` builds the loss that is minimised: by default
+    `entropy_bonus_loss`, L^PPO - entropy_coef E[H]; ECIM's eq. (16) adds the
+    smoothness terms with entropy_coef = beta_t (the batch also holds
+    "policy_mean", the minibatch's mu_theta(s) with its graph). With
     schedule="adaptive" the learning rate follows ``adaptive_lr`` on the
     minibatch KL(old || new), set on all param groups before the step.
     ``learning_rate`` is written to the optimizer at the start (the caller
@@ -368,12 +380,8 @@ def ppo_update(actor_critic, optimizer, storage, *, generator, num_epochs=5, num
         v_loss = value_loss(value, batch["old_values"], batch["returns"], clip_param,
                             clipped=use_clipped_value_loss)
         H = entropy.mean()
-        loss = ppo_loss(surrogate, v_loss, c1) - entropy_coef * H  # L^PPO - beta_t E[H]
-        extra_stats = {}
-        if extra_loss is not None:
-            batch["policy_mean"] = mean  # mu_theta(s) with its graph, so extras need not recompute it
-            extra, extra_stats = extra_loss(actor_critic, batch)
-            loss = loss + extra
+        batch["policy_mean"] = mean  # mu_theta(s) with its graph, so the loss need not recompute it
+        loss, extra_stats = loss_fn(ppo_loss(surrogate, v_loss, c1), entropy, entropy_coef, actor_critic, batch)
 
         optimizer.zero_grad(set_to_none=True)
         loss.backward()

@@ -7,7 +7,7 @@ One iteration, as data:
     for t < num_steps: a ~ pi(.|s); env.step(a) -> s', r, done, time_out
     objective.process_rollout(storage)      IMDEEM: r~ = r + r_icm + r_rnd + r_cnt (eq. 15)
     storage.compute_returns(...)            GAE, time-outs bootstrapped with V(s_T)
-    ppo_update(..., entropy_coef=beta_t, extra_loss=L_smooth)   eq. (16)
+    ppo_update(..., entropy_coef=beta_t, loss_fn=objective.loss_fn())   eq. (16)
     objective.after_update(storage)         train ICM / RND, update counts
     one row of metrics.csv (deterministic) and one of timing.csv (wall clock)
 
@@ -139,7 +139,7 @@ class Trainer:
             num_mini_batches=p.num_mini_batches, clip_param=p.clip_param, value_loss_coef=p.value_loss_coef,
             entropy_coef=self.objective.entropy_coef(), use_clipped_value_loss=p.use_clipped_value_loss,
             desired_kl=p.desired_kl, schedule=p.schedule, learning_rate=self.lr, max_grad_norm=p.max_grad_norm,
-            extra_loss=self.objective.extra_loss)
+            loss_fn=self.objective.loss_fn())
         row.update(stats)
         row["explained_variance"] = explained_variance(st.values.flatten(), st.returns.flatten())
         row["action_std"] = float(self.ac.std.detach().mean())

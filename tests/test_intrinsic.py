@@ -91,10 +91,10 @@ def test_rnd_target_is_fixed_and_eta_applies_after_normalisation():
     assert all(torch.equal(v, rnd.nets["target"].state_dict()[k]) for k, v in tgt.items())
     dones = torch.zeros(5, 3, dtype=torch.bool)
     state = rnd.state_dict()
-    r1 = rnd.reward_normalised(s, dones)
+    r1 = rnd.reward(s, dones)
     rnd.load_state_dict(state)
     rnd.eta_rnd = 1.0
-    assert torch.allclose(rnd.reward_normalised(s, dones), 2 * r1)  # eta does not cancel
+    assert torch.allclose(rnd.reward(s, dones), 2 * r1)  # eta does not cancel
 
 
 # ---- ICM, eq. (11) ----------------------------------------------------------------------------
@@ -121,10 +121,19 @@ def test_icm_forward_loss_detaches_target_features():
     torch.manual_seed(0)
     icm = ICM(4, 2, feature_dim=8, hidden=16, beta=1.0)  # forward loss only
     s, a, s2 = torch.randn(10, 4), torch.randn(10, 2), torch.randn(10, 4)
+    phi = list(icm.nets["phi"].parameters())
     _, L_fwd = icm.losses(s, a, s2)
-    phi_next = icm.nets["phi"](s2)
-    grads = torch.autograd.grad(L_fwd, phi_next, allow_unused=True)
-    assert grads[0] is None  # the forward loss cannot move phi(s')
+    g_code = torch.autograd.grad(L_fwd, phi)
+
+    def reference(detach):
+        f = icm.nets["fwd"](torch.cat([icm.nets["phi"](s), a], -1))
+        target = icm.nets["phi"](s2)
+        target = target.detach() if detach else target
+        return torch.autograd.grad(0.5 * ((f - target) ** 2).mean(), phi)
+
+    g_detached, g_through = reference(True), reference(False)
+    assert all(torch.allclose(x, y) for x, y in zip(g_code, g_detached))  # phi moves only through phi(s)
+    assert not all(torch.allclose(x, y) for x, y in zip(g_code, g_through))
 
 
 # ---- pseudo-counts, eqs (13)-(14) -------------------------------------------------------------
@@ -213,10 +222,11 @@ def test_imdeem_rewards_shapes_masks_and_switches():
     s, a, s2, dones = rollout()
     im = IMDEEM(5, 3, batch_size=16)
     r = im.rewards(s, a, s2, dones)
-    assert set(r) == {"r_icm", "r_rnd", "r_cnt", "r_int"} and all(v.shape == (6, 4) for v in r.values())
+    assert set(r) == {"r_icm", "r_rnd", "r_cnt"} and all(v.shape == (6, 4) for v in r.values())
+    # no ICM bonus for the transition into a terminal state; RND and counts score s_t, which was reached
     assert torch.all(r["r_icm"][dones] == 0) and torch.all(r["r_icm"][~dones] > 0)
-    assert torch.allclose(r["r_int"], r["r_icm"] + r["r_rnd"] + r["r_cnt"])
-    assert torch.allclose(r["r_cnt"], torch.full((6, 4), 0.005))  # nothing counted yet: eta_cnt
+    assert torch.all(r["r_rnd"][dones] > 0)
+    assert torch.allclose(r["r_cnt"], torch.full((6, 4), 0.0005))  # nothing counted yet: eta_cnt
     logs = im.update(s, a, s2, dones)
     assert {"icm_loss", "rnd_loss", "cnt_n"} <= set(logs) and logs["cnt_n"] == 24
     only_cnt = IMDEEM(5, 3, use_icm=False, use_rnd=False)

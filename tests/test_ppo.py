@@ -234,9 +234,9 @@ def test_ppo_update_learns_contextual_bandit():
     err0 = (ac.act_inference(probe) - 0.5).abs().mean().item()
     lr, calls = 1e-3, []
 
-    def extra(model, batch):
+    def loss_fn(L_ppo, entropy, coef, model, batch):
         calls.append(batch["obs"].shape[0])
-        return torch.zeros(()), {"extra_term": 2.0}
+        return ppo.entropy_bonus_loss(L_ppo, entropy, coef)[0], {"extra_term": 2.0}
 
     for _ in range(12):
         st.clear()
@@ -246,7 +246,7 @@ def test_ppo_update_learns_contextual_bandit():
             r = -(a[:, 0] - 0.5) ** 2
             st.add(obs, obs, a, lp, v, r, torch.ones(N), torch.zeros(N), mu)
         st.compute_returns(torch.zeros(N), 0.99, 0.95)
-        stats, lr = ppo.ppo_update(ac, opt, st, generator=g, learning_rate=lr, extra_loss=extra)
+        stats, lr = ppo.ppo_update(ac, opt, st, generator=g, learning_rate=lr, loss_fn=loss_fn)
     err1 = (ac.act_inference(probe) - 0.5).abs().mean().item()
     assert err1 < 0.5 * err0, (err0, err1)
     assert set(stats) >= {"surrogate_loss", "value_loss", "entropy", "kl", "clip_fraction",
