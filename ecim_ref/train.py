@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import io
 import json
+import subprocess
 import time
 from pathlib import Path
 
@@ -41,6 +42,21 @@ METRICS = "metrics.csv"
 TIMING = "timing.csv"
 CONFIG = "config.json"
 EVAL = "eval.csv"
+
+
+def code_version() -> dict:
+    """The git commit of the code that runs, and whether its tracked files differ
+    from it (recorded in every run's config.json); None outside a git checkout."""
+    root = Path(__file__).resolve().parents[1]
+    try:
+        run = lambda *a: subprocess.run(["git", *a], cwd=root, capture_output=True, text=True, timeout=10)  # noqa: E731
+        head = run("rev-parse", "HEAD")
+        if head.returncode != 0:
+            return {"commit": None, "dirty": None}
+        dirty = run("status", "--porcelain", "--untracked-files=no", "--", "ecim_ref", "anymal").stdout.strip()
+        return {"commit": head.stdout.strip(), "dirty": bool(dirty)}
+    except (OSError, subprocess.SubprocessError):
+        return {"commit": None, "dirty": None}
 
 
 class CheckpointError(RuntimeError):
@@ -196,6 +212,7 @@ class Trainer:
         self.out.mkdir(parents=True, exist_ok=True)
         d = C.to_dict(self.cfg)
         d["resolved_budget"] = C.to_dict(self.budget)
+        d["code"] = code_version()
         atomic_write_text(self.out / CONFIG, json.dumps(d, indent=2, sort_keys=True) + "\n")
 
 
