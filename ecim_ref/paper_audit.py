@@ -34,14 +34,13 @@ Run: python -m ecim_ref audit --out docs/paper_audit.md
 from __future__ import annotations
 
 import argparse
-import os
 import sys
-import tempfile
 from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
 
+from ecim_ref.files import atomic_write_text
 from ecim_ref.metrics import attribution_gain, cross_terrain_std
 from ecim_ref.paper_tables import (GROUPS, METRICS, TABLE1, TABLE2, TABLE2_SOURCE, TABLE8, TABLE8_BOLD,  # noqa: F401
                                    TABLE9, TABLES, TERRAINS)  # transcribed tables, re-exported here
@@ -286,7 +285,9 @@ def checks_table2() -> list:
     s3, w = "Sec. 4.3 text vs Table 2", "Sec. 4.3.1-4.3.3"
     t2 = TABLE2
     said = {"simple": "+10.5", "medium": "+4.3", "complex": ("+11.1", "+11.8"), "overall": "+8.6"}
-    fmt = lambda r: ", ".join("..".join(r[g]) if g == "complex" else r[g] for g in said)
+
+    def fmt(r):
+        return ", ".join("..".join(r[g]) if g == "complex" else r[g] for g in said)
     out.append(Check(s3, "reward gains by group (text) equal Table 2's reward row", w,
                      fmt(said), "Table 2: " + fmt(t2["reward"]), said == t2["reward"]))
     for m, st in (("pitch", "25"), ("joint_acc", "27"), ("torque", "16")):
@@ -379,26 +380,6 @@ def render(checks) -> str:
     return "\n".join(lines)
 
 
-def write_atomic(path: str, text: str) -> None:
-    """Write via a temp file in the same folder and os.replace (no partial file)."""
-    d = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=d, prefix=".paper_audit.", suffix=".tmp")
-    try:
-        umask = os.umask(0)
-        os.umask(umask)
-        mode = os.stat(path).st_mode & 0o777 if os.path.isfile(path) else 0o666 & ~umask
-        os.chmod(tmp, mode)  # mkstemp makes 0600; give the usual file mode
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="ecim_ref audit", description=__doc__.splitlines()[0])
     ap.add_argument("--out", help="write the Markdown report here (atomically)")
@@ -407,7 +388,7 @@ def main(argv=None) -> int:
     text = render(build_checks())
     if args.out:
         try:
-            write_atomic(args.out, text)
+            atomic_write_text(args.out, text)
         except OSError as e:
             print(f"error: cannot write {args.out}: {e.strerror or e}", file=sys.stderr)
             return 1

@@ -13,11 +13,13 @@ What the paper leaves open and what we chose
 * Values are kept as the printed strings (Tables 2, 3-9), so the number of
   printed digits, and thus the rounding a check allows, is not lost; Table 1
   as numbers.
-* Column order is TERRAINS, the order of the paper's tables. Table 2's
+* Column order is TERRAINS (config.PAPER_TERRAINS, the one definition), the
+  order of the paper's tables. Table 2's
   Complex cell is a printed range, stored as (lo, hi) with each end's sign
   (the .tex prints "-27.6--29.4").
 * Table 8's bold entries (the "strongest" module per metric) are kept apart
-  in TABLE8_BOLD; the groups of Table 2's footnote in GROUPS (column indices).
+  in TABLE8_BOLD; the groups of Table 2's footnote (config.TERRAIN_GROUPS)
+  as column indices in GROUPS.
 * tests/test_paper_audit.py checks every cell against the .tex
   (/work/shared/paper/ecim_paper.tex), so a transcription error fails a test.
 
@@ -27,9 +29,11 @@ Gong et al., ECIM paper, Tables 1-9 (/work/shared/paper/ecim_paper.tex).
 """
 from __future__ import annotations
 
-TERRAINS = ("flat", "slope", "rough", "stairs_up", "stairs_down", "stepping_stones")
+from ecim_ref.config import PAPER_TERRAINS as TERRAINS
+from ecim_ref.config import TERRAIN_GROUPS
+
 METRICS = ("steps", "pitch", "acc", "torque")
-GROUPS = {"simple": (0,), "medium": (1, 2), "complex": (3, 4, 5)}  # Table 2 footnote
+GROUPS = {g: tuple(TERRAINS.index(t) for t in ts) for g, ts in TERRAIN_GROUPS.items()}  # Table 2 footnote, as columns
 
 # Tables 3-7 (PPO = Table 3, ECIM = 4, minus AECPOM/MCRF/IMDEEM = 5/6/7) as printed;
 # columns in TERRAINS order.

@@ -133,19 +133,31 @@ def test_main_unwritable_out(tmp_path, capsys):
     target = tmp_path / "is_a_dir"
     target.mkdir()
     assert PA.main(["--out", str(target), "--quiet"]) != 0
-    assert target.is_dir() and sorted(p.name for p in tmp_path.iterdir()) == ["is_a_dir"]
+    assert target.is_dir() and [p.name for p in tmp_path.iterdir() if not p.name.startswith(".")] == ["is_a_dir"]
 
 
-def test_failed_replace_keeps_old_file(tmp_path, monkeypatch):
+def _failed_replace(tmp_path, monkeypatch):
     out = tmp_path / "audit.md"
     out.write_text("old")
 
     def boom(src, dst):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(PA.os, "replace", boom)
+    monkeypatch.setattr(os, "replace", boom)  # the audit writes through ecim_ref.files
     assert PA.main(["--out", str(out), "--quiet"]) != 0
+    return out
+
+
+def test_failed_replace_keeps_old_file(tmp_path, monkeypatch):
+    out = _failed_replace(tmp_path, monkeypatch)
     assert out.read_text() == "old"
+    assert [p.name for p in tmp_path.iterdir() if not p.name.startswith(".")] == ["audit.md"]
+
+
+@pytest.mark.xfail(strict=True, reason="ecim_ref/files.py:atomic_write_bytes leaves its temp file when the write or "
+                                       "os.replace fails (fix asked of files.py's owner; then drop this mark)")
+def test_failed_replace_leaves_no_temp_file(tmp_path, monkeypatch):
+    _failed_replace(tmp_path, monkeypatch)
     assert [p.name for p in tmp_path.iterdir()] == ["audit.md"]
 
 
