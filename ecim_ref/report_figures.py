@@ -1,4 +1,4 @@
-"""Figs. 5-9 of the paper from the report's `Analysis`: PNG bytes, no files.
+"""Figs. 5-9 of the paper from `analysis.Analysis`: PNG bytes, no files.
 
 Paper section
 -------------
@@ -12,13 +12,19 @@ What the paper leaves open and what we chose
 * The .tex has empty image slots, so axes, units and smoothing are unknown;
   the figures are "Fig. N-like" and carry every variant present, not only
   PPO and ECIM, one panel per terrain present (3 columns).
-* Fig. 5: `mean_return` of the training episodes (metrics.csv) against env
-  steps. Line: mean over seeds, aligned on the iteration index (an iteration
-  where no seed's episode ended is left out); band: min..max over seeds.
+* Fig. 5, the learning curves: the evaluation reward (eq. (17) over the
+  fixed-row evaluation episode, eval.csv) against env steps, never the
+  training episodes' return (under the curriculum a faster learner is moved
+  to harder rows and logs less). Line: mean over seeds, aligned on the
+  evaluation's iteration; band: min..max over the seeds (with one seed, the
+  line alone); dashed: the terrain's R*.
 * Fig. 6: the paper puts training steps on the vertical axis and "different
   colours" per algorithm; we draw one row per variant and up to 20 columns
-  of training progress (% of iterations), each the mean over seeds and over
-  the column's iterations; grey = no finished episode there.
+  of training progress (% of iterations), each the mean evaluation reward
+  over seeds and over the column's evaluations; grey = no evaluation there.
+* terrain_level.png (not in the paper): the curriculum's mean terrain level
+  of the training robots (metrics.csv), the headline figure on terrains where
+  the curriculum promotes; drawn when the runs log it.
 * Figs. 7-9: the periodic deterministic evaluations (eval.csv, every
   `eval_every` iterations and at the end), not the training rollouts: pitch
   RMS in rad (eq. (23)), joint-acceleration RMS in rad/s^2 (eq. (20), the
@@ -40,8 +46,8 @@ import warnings
 
 import numpy as np
 
+from .analysis import TERRAIN_LABEL, Analysis
 from .config import VARIANTS
-from .report import TERRAIN_LABEL, Analysis  # report.py imports this module only inside build_report
 
 COLORS = dict(zip(VARIANTS, ("tab:blue", "tab:red", "tab:green", "tab:orange", "tab:purple")))
 CURVES = (("fig7_pitch_rms.png", "pitch_rms", "pitch RMS [rad]", "Fig. 7-like: pitch RMS over training"),
@@ -70,15 +76,16 @@ def _png(fig) -> bytes:
 
 
 def _over_seeds(a: Analysis, v: str, t: str, get):
-    """x, mean, min, max over seeds of get(run) -> (x, y), aligned on index."""
+    """x, mean, min, max over seeds of get(run) -> (x, y), aligned on the x values."""
     xy = [get(r) for r in a.runs if (r.variant, r.terrain) == (v, t)]
     xy = [(np.asarray(x, float), np.asarray(y, float)) for x, y in xy if len(x)]
     if not xy:
         return None
-    X = max((x for x, _ in xy), key=len)
+    X = np.unique(np.concatenate([x[np.isfinite(x)] for x, _ in xy]))
     Y = np.full((len(xy), len(X)), np.nan)
-    for i, (_, y) in enumerate(xy):
-        Y[i, :len(y)] = y
+    for i, (x, y) in enumerate(xy):
+        ok = np.isfinite(x)
+        Y[i, np.searchsorted(X, x[ok])] = y[ok]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         m, lo, hi = np.nanmean(Y, 0), np.nanmin(Y, 0), np.nanmax(Y, 0)
@@ -86,8 +93,8 @@ def _over_seeds(a: Analysis, v: str, t: str, get):
     return X[ok], m[ok], lo[ok], hi[ok], len(xy)
 
 
-def _curves(a: Analysis, title: str, ylabel: str, get) -> bytes:
-    fig, axes = _grid(a, title + " (line: mean over seeds; band: min..max)")
+def _curves(a: Analysis, title: str, ylabel: str, get, r_star: bool = False) -> bytes:
+    fig, axes = _grid(a, title + " (line: mean over seeds; band: min..max over seeds)")
     for t, ax in axes.items():
         drawn = 0
         for v in a.variants:
@@ -95,9 +102,13 @@ def _curves(a: Analysis, title: str, ylabel: str, get) -> bytes:
             if s is None or not len(s[0]):
                 continue
             x, m, lo, hi, n = s
-            ax.plot(x, m, color=COLORS[v], marker="o" if len(x) < 8 else None, ms=3, label=f"{v} ({n} seeds)")
-            ax.fill_between(x, lo, hi, color=COLORS[v], alpha=0.2, lw=0)
+            ax.plot(x, m, color=COLORS[v], marker="o" if len(x) < 8 else None, ms=3,
+                    label=f"{v} ({n} seed{'s' if n > 1 else ''})")
+            if n > 1:
+                ax.fill_between(x, lo, hi, color=COLORS[v], alpha=0.2, lw=0)
             drawn += 1
+        if r_star and drawn and np.isfinite(a.r_star.get(t, math.nan)):
+            ax.axhline(a.r_star[t], color="grey", ls="--", lw=1, label=f"R* = {a.r_star[t]:.3g}")
         ax.set(title=TERRAIN_LABEL[t], xlabel="environment steps", ylabel=ylabel)
         ax.grid(alpha=0.3)
         if drawn:
@@ -109,15 +120,15 @@ def _curves(a: Analysis, title: str, ylabel: str, get) -> bytes:
 
 def _heatmaps(a: Analysis, bins: int = 20) -> bytes:
     import matplotlib
-    fig, axes = _grid(a, "Fig. 6-like: mean training-episode return over training progress "
-                         "(mean over seeds; grey: no data)")
+    fig, axes = _grid(a, "Fig. 6-like: evaluation reward over training progress "
+                         "(mean over seeds; grey: no evaluation)")
     n_it = a.budget["iterations"]
     B = max(1, min(bins, n_it))
     cmap = matplotlib.colormaps["viridis"].with_extremes(bad="lightgrey")
     for t, ax in axes.items():
         mat = np.full((len(a.variants), B), np.nan)
         for i, v in enumerate(a.variants):
-            s = _over_seeds(a, v, t, lambda r: (r.col("iteration"), r.col("mean_return")))
+            s = _over_seeds(a, v, t, lambda r: (r.ev("iteration"), r.ev("reward")))
             if s is None:
                 continue
             idx = np.minimum(((s[0] - 1) * B // n_it).astype(int), B - 1)
@@ -130,20 +141,22 @@ def _heatmaps(a: Analysis, bins: int = 20) -> bytes:
                        vmin=fin.min() if fin.size else 0, vmax=fin.max() if fin.size else 1)
         ax.set(title=TERRAIN_LABEL[t], xlabel="training progress [% of iterations]", yticks=range(len(a.variants)))
         ax.set_yticklabels(a.variants, fontsize=7)
-        fig.colorbar(im, ax=ax, label="mean episode return")
+        fig.colorbar(im, ax=ax, label="evaluation reward")
         if not fin.size:
-            ax.text(50, (len(a.variants) - 1) / 2, "no finished episodes", ha="center", va="center")
+            ax.text(50, (len(a.variants) - 1) / 2, "no evaluations", ha="center", va="center")
     return _png(fig)
 
 
 def figures(a: Analysis) -> dict:
-    """name -> PNG bytes of Figs. 5-9."""
+    """name -> PNG bytes of Figs. 5-9 (and the terrain level, when logged)."""
     out = {"fig5_reward_curves.png": _curves(
-        a, "Fig. 5-like: mean return of training episodes", "mean episode return",
-        lambda r: (r.col("env_steps"), r.col("mean_return"))),
+        a, "Fig. 5-like: learning curves, evaluation reward (eq. 17)", "evaluation reward",
+        lambda r: (r.ev("env_steps"), r.ev("reward")), r_star=True),
         "fig6_reward_heatmaps.png": _heatmaps(a)}
     for name, key, ylabel, title in CURVES:
-        out[name] = _curves(a, title + " (evaluations)", ylabel,
-                            lambda r, k=key: ([e.get("env_steps", math.nan) for e in r.evals],
-                                              [e.get(k, math.nan) for e in r.evals]))
+        out[name] = _curves(a, title + " (evaluations)", ylabel, lambda r, k=key: (r.ev("env_steps"), r.ev(k)))
+    if any(np.isfinite(r.col("terrain_level")).any() for r in a.runs):
+        out["terrain_level.png"] = _curves(a, "Curriculum: mean terrain level of the training robots",
+                                           "terrain level (row)",
+                                           lambda r: (r.col("env_steps"), r.col("terrain_level")))
     return out

@@ -1,4 +1,4 @@
-"""Reading the run directories that `reproduce` writes, for `report.py`.
+"""Reading the run directories that `reproduce` writes, for `analysis.py`.
 
 Paper section
 -------------
@@ -15,14 +15,19 @@ What the paper leaves open and what we chose
   or malformed config.json, one that names another variant or terrain, and
   runs of different budgets in one directory are errors with the path in the
   message, never silently mixed in: the paper compares one budget.
+* eval.csv (the periodic fixed-row evaluations) is what the report's
+  reward, R*, Steps-to-R* and RMS metrics come from; a run without one is
+  kept (its evaluation metrics are missing, its Steps-to-R* censored at 0),
+  but a directory where no run has one is an error.
 * CSV cells that are empty or not numbers read NaN (an iteration where no
   episode ended has an empty `mean_return`), except in the `iteration`
   column, which must be complete.
 * timing.csv and checkpoints are never read, so what is loaded (and thus the
   report) is a pure function of config.json, metrics.csv and eval.csv.
-* Runs are ordered by variant (config.VARIANTS), terrain (the paper's six
-  first, then the others) and seed, so tables do not depend on the file
-  system's order.
+* Runs are ordered by variant (config.VARIANTS), terrain (the paper's six,
+  config.PAPER_TERRAINS, first, then the others of config.TERRAINS) and seed,
+  so tables do not depend on the file system's order.
+* Every error is a ValueError with the path in its one-line message.
 
 References
 ----------
@@ -40,12 +45,11 @@ from pathlib import Path
 
 import numpy as np
 
-from . import paper_audit as P
-from .config import VARIANTS
-from .terrain import TERRAINS as ALL_TERRAINS
+from .config import PAPER_TERRAINS, TERRAINS, VARIANTS
+from .files import read_csv
 
-PAPER_TERRAINS = P.TERRAINS
-ORDER = PAPER_TERRAINS + tuple(t for t in ALL_TERRAINS if t not in PAPER_TERRAINS)
+ORDER = PAPER_TERRAINS + tuple(t for t in TERRAINS if t not in PAPER_TERRAINS)
+"""Terrain order of the report's columns: the paper's six, then the others."""
 
 
 @dataclass
@@ -65,11 +69,15 @@ class Run:
         """A metrics.csv column over iterations (NaN where missing)."""
         return self.rows.get(key, np.full(len(self.rows["iteration"]), np.nan))
 
+    def ev(self, key: str) -> np.ndarray:
+        """An eval.csv column over the run's evaluations (NaN where missing)."""
+        return np.array([e.get(key, math.nan) for e in self.evals], dtype=np.float64)
+
 
 def _read_csv(path: Path) -> tuple[dict, list]:
+    """(column -> array, row dicts of floats) of a run's CSV, via files.read_csv."""
     try:
-        with open(path, newline="") as f:
-            rows = list(csv.DictReader(f))
+        rows = read_csv(path)
     except (OSError, UnicodeDecodeError, csv.Error) as e:
         raise ValueError(f"cannot read {path}: {e}")
     if not rows or "iteration" not in rows[0]:
@@ -87,41 +95,55 @@ def _read_csv(path: Path) -> tuple[dict, list]:
     return cols, dicts
 
 
+def load_run(run_dir, variant: str | None = None, terrain: str | None = None, seed: int | None = None) -> Run:
+    """One run directory (config.json, metrics.csv, eval.csv when present);
+    variant, terrain and seed default to config.json's."""
+    sdir = Path(run_dir)
+    try:
+        cfg = json.loads((sdir / "config.json").read_text())
+        budget = {k: int(cfg["resolved_budget"][k]) for k in ("num_envs", "num_steps", "iterations")}
+        budget["name"] = str(cfg.get("budget", "?"))
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise ValueError(f"{sdir / 'config.json'}: missing or malformed ({type(e).__name__}: {e})")
+    if (variant is not None and cfg.get("variant", variant) != variant) or \
+            (terrain is not None and cfg.get("terrain", terrain) != terrain):
+        raise ValueError(f"{sdir / 'config.json'} belongs to another variant or terrain")
+    if not (sdir / "metrics.csv").is_file():
+        raise ValueError(f"no metrics.csv in {sdir}")
+    run = Run(str(variant or cfg.get("variant", "?")), str(terrain or cfg.get("terrain", "?")),
+              int(seed if seed is not None else cfg.get("seed", 0)), budget, _read_csv(sdir / "metrics.csv")[0])
+    if (sdir / "eval.csv").is_file():
+        run.evals = _read_csv(sdir / "eval.csv")[1]
+    return run
+
+
 def load_runs(results_dir) -> list[Run]:
     """Every run under RESULTS_DIR/runs that has logged at least one iteration."""
     root = Path(results_dir)
     if not root.is_dir():
-        raise FileNotFoundError(f"no results directory at {root}")
+        raise ValueError(f"no results directory at {root}")
     base = root / "runs"
     if not base.is_dir():
-        raise FileNotFoundError(f"no runs/ folder in {root} (expected runs/<variant>/<terrain>/seed<k>/)")
+        raise ValueError(f"no runs/ folder in {root} (expected runs/<variant>/<terrain>/seed<k>/)")
     runs = []
     for vdir in sorted(p for p in base.iterdir() if p.is_dir()):
         if vdir.name not in VARIANTS:
             raise ValueError(f"unknown variant folder {vdir}; valid: {', '.join(VARIANTS)}")
         for tdir in sorted(p for p in vdir.iterdir() if p.is_dir()):
-            if tdir.name not in ALL_TERRAINS:
-                raise ValueError(f"unknown terrain folder {tdir}; valid: {', '.join(ALL_TERRAINS)}")
+            if tdir.name not in TERRAINS:
+                raise ValueError(f"unknown terrain folder {tdir}; valid: {', '.join(TERRAINS)}")
             for sdir in sorted(p for p in tdir.iterdir() if p.is_dir()):
                 m = re.fullmatch(r"seed(\d+)", sdir.name)
                 if not m:
                     raise ValueError(f"unexpected folder {sdir} (expected seed<k>)")
                 if not (sdir / "metrics.csv").is_file():
                     continue  # started, no iteration logged yet
-                try:
-                    cfg = json.loads((sdir / "config.json").read_text())
-                    budget = {k: int(cfg["resolved_budget"][k]) for k in ("num_envs", "num_steps", "iterations")}
-                    budget["name"] = str(cfg.get("budget", "?"))
-                except (OSError, ValueError, KeyError, TypeError) as e:
-                    raise ValueError(f"{sdir / 'config.json'}: missing or malformed ({type(e).__name__}: {e})")
-                if cfg.get("variant", vdir.name) != vdir.name or cfg.get("terrain", tdir.name) != tdir.name:
-                    raise ValueError(f"{sdir / 'config.json'} belongs to another variant or terrain")
-                run = Run(vdir.name, tdir.name, int(m.group(1)), budget, _read_csv(sdir / "metrics.csv")[0])
-                if (sdir / "eval.csv").is_file():
-                    run.evals = _read_csv(sdir / "eval.csv")[1]
-                runs.append(run)
+                runs.append(load_run(sdir, vdir.name, tdir.name, int(m.group(1))))
     if not runs:
         raise ValueError(f"no runs with a metrics.csv under {base}")
+    if not any(r.evals for r in runs):
+        raise ValueError(f"no run under {base} has an eval.csv; the report needs the periodic evaluations "
+                         "(train without --no-eval)")
     budgets = {(r.budget["num_envs"], r.budget["num_steps"], r.budget["iterations"]) for r in runs}
     if len(budgets) > 1:
         raise ValueError(f"runs under {base} use different budgets {sorted(budgets)}; report one budget at a time")

@@ -1,8 +1,18 @@
-"""The report on a synthetic results directory with hand-computed numbers.
+"""The report on synthetic results directories with hand-computed numbers.
 
-Layout: 3 variants (ppo, ecim, ecim_minus_mcrf) x 2 terrains (flat, rough) x 2
-seeds, 40 iterations (so K = 40 // 20 = 2, final return = last 4 iterations),
-except ecim_minus_mcrf, which has flat only (its rough cells must read "—").
+Layout of `results`: ppo and ecim on flat and rough, ecim_minus_mcrf on flat
+only, 2 seeds, 40 iterations, an evaluation every 2 iterations, so the final
+window (last 10 % of 40 iterations) holds the evaluations at 38 and 40.
+Evaluation rewards (eval.csv), by iteration `it`:
+
+    ppo  seed s (both terrains):  (it + 8 (s - 1)) / 40     -> finals 0.975, 1.175
+    ecim flat   seed s:           min(1.2, it / (20 + 2 (s - 1)))      -> 1.2, 1.2
+    ecim rough  seed 1, 2:        min(0.9, it / 20), min(1.3, it / 22) -> 0.9, 1.3
+    ecim_minus_mcrf flat:         min(0.5, it / 40)                    -> 0.5, 0.5
+
+The training returns of metrics.csv run the other way (they must not be
+used); the other evaluation metrics are constant (`LAST`) in the final
+window and doubled before it.
 """
 
 import csv
@@ -11,64 +21,66 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
+from ecim_ref import analysis as A
 from ecim_ref import report as R
 
 ROOT = Path(__file__).resolve().parents[1]
-IT = 40
+IT, EVERY = 40, 2
 ENVS, STEPS = 4, 5
 
 
-def _ret(variant, seed, it):
-    """mean_return of one iteration; None = no episode ended (iterations 1-3, and 30 of ppo seed 1)."""
-    if it <= 3 or (variant, seed, it) == ("ppo", 1, 30):
-        return None
+def _reward(variant, terrain, seed, it):
     if variant == "ppo":
-        return (it + 2 * (seed - 1)) / 40  # seed 1: it/40, seed 2: (it+2)/40
+        return (it + 8 * (seed - 1)) / 40
+    if variant == "ecim" and terrain == "flat":
+        return min(1.2, it / (20 + 2 * (seed - 1)))
     if variant == "ecim":
-        return min(1.0, it / 20)
-    return min(0.5, it / 40)  # ecim_minus_mcrf never reaches R*
+        return min(0.9, it / 20) if seed == 1 else min(1.3, it / 22)
+    return min(0.5, it / 40)
 
 
-# last-evaluation values: (variant, terrain) -> per seed (pitch_rms, torque_rms_norm, reward)
-LAST = {("ppo", "flat"): [(0.10, 0.20, 1.0), (0.12, 0.22, 1.2)],
-        ("ppo", "rough"): [(0.12, 0.30, 0.8), (0.14, 0.30, 1.0)],
-        ("ecim", "flat"): [(0.05, 0.15, 1.1), (0.07, 0.17, 1.3)],
-        ("ecim", "rough"): [(0.04, 0.25, 0.9), (0.05, 0.27, 1.1)],
-        ("ecim_minus_mcrf", "flat"): [(0.08, 0.16, 1.0), (0.08, 0.16, 1.0)]}
+# final-window evaluation values: (variant, terrain) -> per seed (pitch_rms, torque_rms_norm)
+LAST = {("ppo", "flat"): [(0.10, 0.20), (0.12, 0.22)],
+        ("ppo", "rough"): [(0.12, 0.30), (0.14, 0.30)],
+        ("ecim", "flat"): [(0.05, 0.15), (0.07, 0.17)],
+        ("ecim", "rough"): [(0.04, 0.25), (0.05, 0.27)],
+        ("ecim_minus_mcrf", "flat"): [(0.08, 0.16), (0.08, 0.16)]}
+EVAL_KEYS = ["iteration", "env_steps", "reward", "pitch_rms", "acc_rms_norm", "acc_rms_si", "torque_rms_norm",
+             "torque_rms_si", "joint_acc_rms_si", "distance", "vel_error"]
 
 
-def _write_run(root, variant, terrain, seed):
+def write_run(root, variant, terrain, seed, iterations=IT, evals=True, pitch=0.1, torque=0.2):
     d = root / "runs" / variant / terrain / f"seed{seed}"
     d.mkdir(parents=True)
     cfg = dict(variant=variant, terrain=terrain, seed=seed, budget="synthetic",
-               resolved_budget=dict(num_envs=ENVS, num_steps=STEPS, iterations=IT, eval_every=20))
+               resolved_budget=dict(num_envs=ENVS, num_steps=STEPS, iterations=IT, eval_every=EVERY))
     (d / "config.json").write_text(json.dumps(cfg))
     with open(d / "metrics.csv", "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["iteration", "env_steps", "mean_return", "terrain_level"])
-        for it in range(1, IT + 1):
-            r = _ret(variant, seed, it)
-            w.writerow([it, it * ENVS * STEPS, "" if r is None else repr(r), 1.0])
-    pitch, torque, reward = LAST[variant, terrain][seed - 1]
+        for it in range(1, iterations + 1):  # training returns: falling, and empty at first
+            w.writerow([it, it * ENVS * STEPS, "" if it <= 3 else repr(5.0 - it / 10), 1.0 + it / 40])
+    if not evals:
+        return d
     with open(d / "eval.csv", "w", newline="") as f:
         w = csv.writer(f)
-        keys = ["iteration", "env_steps", "reward", "pitch_rms", "acc_rms_norm", "acc_rms_si", "torque_rms_norm",
-                "torque_rms_si", "joint_acc_rms_si"]
-        w.writerow(keys)
-        for it, k in ((20, 2.0), (40, 1.0)):  # the first evaluation is worse; the report uses the last
-            w.writerow([it, it * ENVS * STEPS, reward / k, pitch * k, 0.05 * k, 0.05 * 9.81 * k, torque * k,
-                        torque * 80 * k, 100 * k])
+        w.writerow(EVAL_KEYS)
+        for it in range(EVERY, iterations + 1, EVERY):
+            k = 1.0 if it > IT - 0.1 * IT else 2.0  # the final window holds it = 38, 40
+            jitter = 0.0 if k == 2.0 else (-0.01 if it == 38 else 0.01)  # the window's mean is the LAST value
+            w.writerow([it, it * ENVS * STEPS, repr(_reward(variant, terrain, seed, it)), pitch * k + jitter,
+                        0.05 * k, 0.05 * 9.81 * k, torque * k, torque * 80 * k, 100 * k, 10.0 / k, 0.1 * k])
+    return d
 
 
 @pytest.fixture(scope="module")
 def results(tmp_path_factory):
     root = tmp_path_factory.mktemp("results")
-    for (v, t) in LAST:
-        for s in (1, 2):
-            _write_run(root, v, t, s)
+    for (v, t), vals in LAST.items():
+        for s, (p, q) in enumerate(vals, 1):
+            write_run(root, v, t, s, pitch=p, torque=q)
     md = R.build_report(root)
     return root, md
 
@@ -78,37 +90,48 @@ def _csv(path):
         return list(csv.DictReader(f))
 
 
-def test_steps_to_r_star_final_return_and_r_star_by_hand(results):
+def test_final_return_r_star_and_censored_steps_by_hand(results):
     root, _ = results
     rows = {(r["variant"], r["terrain"], r["seed"]): r for r in _csv(root / "report/tables/per_run.csv")}
-    # ecim is best on flat: final = mean(ret[37..40]) = 1.0, so R* = 0.9.  K = 2.
+    # final return = mean of the evaluations at 38 and 40, never the training returns (4.6 .. 1.0)
+    assert float(rows["ppo", "flat", "1"]["reward"]) == pytest.approx(39 / 40)
+    assert float(rows["ppo", "flat", "2"]["reward"]) == pytest.approx(47 / 40)
+    assert float(rows["ecim", "flat", "1"]["reward"]) == pytest.approx(1.2)
+    # R* = 0.9 x the best seed mean: flat ecim 1.2 -> 1.08; rough ecim (0.9 + 1.3) / 2 = 1.1 -> 0.99
+    assert float(rows["ecim", "flat", "1"]["r_star"]) == pytest.approx(1.08)
+    assert float(rows["ppo", "rough", "1"]["r_star"]) == pytest.approx(0.99)
+    # ecim flat: it / 20 >= 1.08 -> 22; it / 22 >= 1.08 -> 24 (evaluations every 2 iterations); K = 1
     r = rows["ecim", "flat", "1"]
-    assert float(r["final_return"]) == 1.0 and float(r["r_star"]) == pytest.approx(0.9) and r["K"] == "2"
-    # ecim: (it-1 + it)/40 / 2 >= 0.9  ->  first at it = 19 (19 * 20 env steps)
-    assert float(r["steps_to_r_star"]) == 19 and float(r["steps_to_r_star_env"]) == 19 * ENVS * STEPS
-    # ppo seed 1: (2N-1)/80 >= 0.9 -> N = 37; seed 2: (2N+3)/80 >= 0.9 -> N = 35
-    assert float(rows["ppo", "flat", "1"]["steps_to_r_star"]) == 37
-    assert float(rows["ppo", "flat", "2"]["steps_to_r_star"]) == 35
-    assert float(rows["ppo", "flat", "1"]["final_return"]) == pytest.approx(38.5 / 40)
-    assert rows["ecim_minus_mcrf", "flat", "1"]["steps_to_r_star"] == "nan"
+    assert (float(r["steps_to_r_star"]), r["steps_censored"], r["K"]) == (22, "False", "1")
+    assert float(r["steps_to_r_star_env"]) == 22 * ENVS * STEPS
+    assert float(rows["ecim", "flat", "2"]["steps_to_r_star"]) == 24
+    # ppo flat seed 1 peaks at 1.0 < 1.08: censored at its last evaluation (40), not dropped; seed 2 reaches at 36
+    assert (float(rows["ppo", "flat", "1"]["steps_to_r_star"]), rows["ppo", "flat", "1"]["steps_censored"]) == \
+        (40, "True")
+    assert (float(rows["ppo", "flat", "2"]["steps_to_r_star"]), rows["ppo", "flat", "2"]["steps_censored"]) == \
+        (36, "False")
     summ = {(r["variant"], r["terrain"], r["metric"]): r for r in _csv(root / "report/tables/summary.csv")}
     s = summ["ppo", "flat", "steps_to_r_star"]
-    assert float(s["mean"]) == 36 and float(s["std"]) == pytest.approx(np.sqrt(2), rel=1e-5)
-    assert 35 <= float(s["ci_lo"]) <= float(s["ci_hi"]) <= 37
-    assert s["paper"] == "1241.42"
+    assert (float(s["mean"]), s["n"], s["n_censored"], s["bound"]) == (38, "2", "1", ">")
+    assert (float(s["ci_lo"]), float(s["ci_hi"])) == (36, 40) and s["paper"] == "1241.42"
+    # the window's mean of the other metrics: pitch (0.10 - 0.01 + 0.10 + 0.01) / 2
+    assert float(rows["ppo", "flat", "1"]["pitch_rms"]) == pytest.approx(0.10)
 
 
 def test_tables_hold_hand_computed_values(results):
     root, md = results
     text = md.read_text()
-    # Table 3 (PPO), Pitch RMS on Flat: mean 0.11, std 0.0141, paper 0.0862
-    assert "| Pitch RMS [rad] | 0.1100 ±0.0141 [" in text and "(0.0862) |" in text
-    # Table 8: AG(MCRF, Pitch) = ecim - minus_mcrf on flat only = 0.06 - 0.08 = -0.02 (paper -0.0077)
+    # Table 3 (PPO): Pitch RMS on Flat: mean 0.11 [0.10, 0.12], paper 0.0862; Steps: "> 38.0" with 1 censored
+    assert "| Pitch RMS [rad] | 0.1100 [0.1000, 0.1200] (0.0862) |" in text
+    assert "| Steps-to-R* [iterations] | > 38.0 [36.0, 40.0] (1/2 censored) (1241.42) |" in text
+    # Table 8: AG(MCRF, Pitch) = ecim - minus_mcrf on flat = 0.06 - 0.08; paired by seed: -0.03, -0.01
     t8 = {(r["module"], r["metric"]): r for r in _csv(root / "report/tables/table8.csv")}
     assert float(t8["MCRF", "pitch_rms"]["ag"]) == pytest.approx(-0.02) and t8["MCRF", "pitch_rms"]["n_terrains"] == "1"
+    assert float(t8["MCRF", "pitch_rms"]["ci_lo"]) == pytest.approx(-0.03)
+    assert float(t8["MCRF", "pitch_rms"]["ci_hi"]) == pytest.approx(-0.01)
     assert t8["MCRF", "pitch_rms"]["paper"] == "-0.0077"
-    # AG(MCRF, Reward) = 1.2 - 1.0 = +0.2; Steps-to-R* not measurable (minus-MCRF never reaches R*)
-    assert "| MCRF | +0.200 (+0.7048) | — (-75.7850) | -0.0200 (-0.0077) |" in text
+    # AG(MCRF, Steps) = ecim - minus_mcrf = (22 - 40, 24 - 40): -17, an upper bound (minus_mcrf is censored)
+    assert float(t8["MCRF", "steps_to_r_star"]["ag"]) == -17 and t8["MCRF", "steps_to_r_star"]["bound"] == "<"
     # Table 9: Std(PPO, Pitch) over flat 0.11, rough 0.13 (ddof 0) = 0.01
     t9 = {(r["variant"], r["metric"]): r for r in _csv(root / "report/tables/table9.csv")}
     assert float(t9["ppo", "pitch_rms"]["std"]) == pytest.approx(0.01)
@@ -118,6 +141,28 @@ def test_tables_hold_hand_computed_values(results):
     assert float(t2["Pitch Angle RMS (%)", "overall"]["ours"]) == pytest.approx(
         (-100 * 0.05 / 0.11 - 100 * 0.085 / 0.13) / 2, rel=1e-5)
     assert t2["Pitch Angle RMS (%)", "overall"]["paper"] == "-26.3"
+    assert float(t2["Pitch Angle RMS (%)", "simple"]["ci_hi"]) < 0  # every seed pair has ECIM below PPO
+
+
+def test_paired_differences_by_hand(results):
+    root, md = results
+    d = {(r["terrain"], r["metric"], r["comparison"]): r for r in _csv(root / "report/tables/differences.csv")}
+    # reward on flat: ECIM - PPO per seed = 1.2 - 0.975, 1.2 - 1.175 -> mean 0.125, interval [0.025, 0.225]
+    r = d["flat", "reward", "ecim - ppo"]
+    assert float(r["diff"]) == pytest.approx(0.125) and r["n_pairs"] == "2" and r["sign"] == "+"
+    assert (float(r["ci_lo"]), float(r["ci_hi"])) == (pytest.approx(0.025), pytest.approx(0.225))
+    # reward on rough: 0.9 - 0.975, 1.3 - 1.175 -> [-0.075, +0.125]: spans zero
+    r = d["rough", "reward", "ecim - ppo"]
+    assert (float(r["ci_lo"]), float(r["ci_hi"])) == (pytest.approx(-0.075), pytest.approx(0.125))
+    assert r["sign"] == "open" and r["why"] == "interval spans zero"
+    # steps on flat: 22 - 40 (ppo censored), 24 - 36: -15, an upper bound; the interval excludes zero
+    r = d["flat", "steps_to_r_star", "ecim - ppo"]
+    assert (float(r["diff"]), r["bound"], r["sign"]) == (-15, "<", "-")
+    # the ablation minus ECIM: Steps 40 - 22, 40 - 24 = +17, a lower bound (the ablation is censored)
+    r = d["flat", "steps_to_r_star", "ecim_minus_mcrf - ecim"]
+    assert (float(r["diff"]), r["bound"], r["sign"]) == (17, ">", "+")
+    assert ("rough", "reward", "ecim_minus_mcrf - ecim") not in d  # no minus-MCRF runs on rough
+    assert "### Rough" in md.read_text() and "| Metric | ecim - ppo | ecim_minus_mcrf - ecim |" in md.read_text()
 
 
 def test_missing_cells_show_a_dash_and_only_present_terrains_are_columns(results):
@@ -125,60 +170,112 @@ def test_missing_cells_show_a_dash_and_only_present_terrains_are_columns(results
     text = md.read_text()
     assert "| Metric | Flat | Rough |" in text and "Stairs Up |" not in text
     t6 = text.split("## Table 6: ECIM_minus_MCRF")[1].split("## ")[0]
-    assert "| Pitch RMS [rad] | 0.0800 ±0.0000 [0.0800, 0.0800] (0.0618) | — (0.0621) |" in t6
-    assert "— (942.38)" in t6 and "Table 5" not in text and "Table 7" not in text
-    assert "(0/2 reached)" not in t6  # none reached: the cell is just the dash
+    assert "| Pitch RMS [rad] | 0.0800 [0.0800, 0.0800] (0.0618) | — (0.0621) |" in t6
+    assert "> 40.0 [40.0, 40.0] (2/2 censored) (942.38)" in t6  # never reached: censored, not dropped
+    assert "Table 5" not in text and "Table 7" not in text
 
 
-def test_report_opens_with_the_budget_and_claims_have_verdicts(results):
+def test_claims_have_verdicts_from_intervals(results):
     _, md = results
     lines = md.read_text().splitlines()
     assert lines[0].startswith("# ") and lines[2].startswith("**Budget.**")
     assert f"{ENVS} robots × {STEPS} steps × {IT} iterations = {ENVS * STEPS * IT:,} env steps" in lines[2]
     assert "98,304,000" in lines[2] and "**This is not a reproduction of the paper's numbers" in lines[2]
     claims = {r["claim"]: r for r in _csv(md.parent / "tables/claims.csv")}
-    assert claims["ECIM's reward is higher than PPO's on Flat"]["verdict"] == "holds"  # 1.2 > 1.1
-    assert claims["ECIM's average Steps-to-R* is 35.2 % below PPO's"]["verdict"] == "holds"
-    assert claims["MCRF has the strongest AG on Pitch RMS (most negative)"]["verdict"] == "not measurable"
-    assert claims["ECIM has the lowest cross-terrain Std of Pitch RMS"]["verdict"] == "holds"  # 0.0075 < 0.01
+    flat = claims["ECIM's reward is higher than PPO's on Flat"]
+    assert (flat["verdict"], flat["seeds"], flat["paper"]) == ("supported", "2", "ECIM > PPO (simple: +10.5 %)")
+    rough = claims["ECIM's reward is higher than PPO's on Rough"]
+    assert (rough["verdict"], rough["why"]) == ("not resolved", "interval spans zero")
+    # pitch is lower for ECIM in every seed pair on both terrains: supported, and -26.3 % is not in our interval
+    pitch = claims["Table 2 overall Pitch Angle RMS: ECIM vs PPO -26.3 %"]
+    assert (pitch["verdict"], pitch["paper_in_interval"]) == ("supported", "no")
+    # average Steps-to-R*: both sides have censored seeds, so only a bound is known in neither direction
+    steps = claims["ECIM's average Steps-to-R* is 35.2 % below PPO's"]
+    assert steps["verdict"] == "not resolved" and steps["ours"].startswith("-")
+    assert claims["ECIM_minus_MCRF's average Pitch RMS is above ECIM's"]["verdict"] == "supported"  # +0.02 [0.01, 0.03]
+    mcrf = claims["MCRF has the strongest AG on Pitch RMS (most negative)"]
+    assert (mcrf["verdict"], mcrf["why"]) == ("not resolved", "no data")  # needs the AECPOM and IMDEEM ablations
+    assert {c["verdict"] for c in claims.values()} <= {"supported", "contradicted", "not resolved"}
     assert "not evidence" in md.read_text()
 
 
-def test_report_is_deterministic_and_ci_reproducible(results, tmp_path):
+def test_report_is_deterministic(results, tmp_path):
     root, md = results
     again = R.build_report(root, tmp_path / "again")
     assert again.read_bytes() == md.read_bytes()
-    for name in ("summary.csv", "per_run.csv", "table2.csv"):
+    for name in ("summary.csv", "per_run.csv", "table2.csv", "differences.csv", "claims.csv"):
         assert (tmp_path / "again/tables" / name).read_bytes() == (md.parent / "tables" / name).read_bytes()
-    assert R.bootstrap_ci([1.0, 2.0, 4.0], "k") == R.bootstrap_ci([1.0, 2.0, 4.0], "k")
-    assert all(np.isnan(R.bootstrap_ci([1.0], "k")))  # no CI from one seed
+    for f in (md.parent / "figures").iterdir():
+        assert (tmp_path / "again/figures" / f.name).read_bytes() == f.read_bytes()
 
 
-def test_figures_are_valid_pngs(results):
+def test_figures_are_valid_pngs_and_learning_curves_come_from_evaluations(results):
     import matplotlib.image as mpimg
-    _, md = results
+    root, md = results
     figs = sorted((md.parent / "figures").glob("*.png"))
     assert [f.name for f in figs] == ["fig5_reward_curves.png", "fig6_reward_heatmaps.png", "fig7_pitch_rms.png",
-                                      "fig8_joint_acc_rms.png", "fig9_torque_rms.png"]
+                                      "fig8_joint_acc_rms.png", "fig9_torque_rms.png", "terrain_level.png"]
     for f in figs:
         assert f.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         img = mpimg.imread(f)
         assert img.ndim == 3 and img.shape[0] > 200 and img.shape[1] > 400
         assert f"figures/{f.name}" in md.read_text()
+    lc = [r for r in _csv(root / "report/tables/learning_curves.csv") if (r["variant"], r["terrain"]) == ("ppo", "flat")]
+    assert [int(r["iteration"]) for r in lc] == list(range(EVERY, IT + 1, EVERY))
+    r10 = next(r for r in lc if r["iteration"] == "10")  # seeds: 10 / 40 and 18 / 40
+    assert (float(r10["mean"]), float(r10["min"]), float(r10["max"]), r10["n_seeds"]) == (0.35, 0.25, 0.45, "2")
+
+
+def test_one_seed_is_an_anecdote(tmp_path):
+    for (v, t), vals in LAST.items():
+        write_run(tmp_path, v, t, 1, pitch=vals[0][0], torque=vals[0][1])
+    md = R.build_report(tmp_path).read_text()
+    assert "1 seed per variant and terrain: every number below is an anecdote" in md
+    assert "| Pitch RMS [rad] | 0.1000 (1 seed) (0.0862) |" in md and "1 seed: anecdote" in md
+    claims = _csv(tmp_path / "report/tables/claims.csv")
+    assert {c["verdict"] for c in claims} == {"not resolved"}
+    assert {c["why"] for c in claims} <= {"1 seed: anecdote", "no data"}
+
+
+def test_missing_variants_and_terrains(tmp_path):
+    """flat with all five variants, rough with ppo and ecim only; one unfinished run, one without evaluations."""
+    from ecim_ref.config import VARIANTS
+    for s in (1, 2):
+        for v in VARIANTS:
+            write_run(tmp_path, v, "flat", s, pitch=0.05 + 0.01 * s + 0.001 * VARIANTS.index(v))
+        write_run(tmp_path, "ppo", "rough", s)
+        write_run(tmp_path, "ecim", "rough", s, iterations=30 if s == 2 else IT, evals=s == 1)
+    md = R.build_report(tmp_path).read_text()
+    assert "## Table 7: ECIM_minus_IMDEEM" in md and "| Metric | Flat | Rough |" in md
+    assert "Unfinished runs (their logged rows are used): ecim/rough/seed2 (30/40)" in md
+    assert "Runs without evaluations (metrics missing, Steps-to-R* censored at 0): ecim/rough/seed2." in md
+    rough = md.split("### Rough")[1].split("## ")[0]
+    assert "| Metric | ecim - ppo |" in rough
+    summ = {(r["variant"], r["terrain"], r["metric"]): r for r in _csv(tmp_path / "report/tables/summary.csv")}
+    assert summ["ecim", "rough", "pitch_rms"]["n"] == "1" and summ["ecim", "rough", "pitch_rms"]["n_runs"] == "2"
+    # seed 1 peaks at 0.9 < R* = 0.9 x 1.075; seed 2 has no evaluation: censored at 0, still counted
+    steps = summ["ecim", "rough", "steps_to_r_star"]
+    assert (steps["n"], steps["n_censored"], float(steps["mean"])) == ("2", "2", 20.0)
+    claims = {r["claim"]: r for r in _csv(tmp_path / "report/tables/claims.csv")}
+    assert claims["MCRF has the strongest AG on Pitch RMS (most negative)"]["terrains"] == "flat"
+    assert claims["ECIM has the lowest cross-terrain Std of Pitch RMS"]["terrains"] == "flat, rough"
 
 
 def test_bad_results_dirs_give_clear_errors(tmp_path):
-    with pytest.raises(FileNotFoundError, match="no results directory"):
+    with pytest.raises(ValueError, match="no results directory"):
         R.build_report(tmp_path / "nope")
-    with pytest.raises(FileNotFoundError, match="no runs/ folder"):
+    with pytest.raises(ValueError, match="no runs/ folder"):
+        R.build_report(tmp_path)
+    (tmp_path / "runs").mkdir()
+    with pytest.raises(ValueError, match="no runs with a metrics.csv"):
         R.build_report(tmp_path)
     (tmp_path / "runs" / "dqn").mkdir(parents=True)
     with pytest.raises(ValueError, match="unknown variant folder .*dqn.*valid: ppo, ecim"):
         R.build_report(tmp_path)
     (tmp_path / "runs" / "dqn").rmdir()
-    d = tmp_path / "runs" / "ppo" / "flat" / "seed1"
-    d.mkdir(parents=True)
-    (d / "metrics.csv").write_text("iteration,mean_return\n1,abc\n")
+    d = write_run(tmp_path, "ppo", "flat", 1, evals=False)
+    with pytest.raises(ValueError, match="no run .* has an eval.csv"):
+        R.build_report(tmp_path)
     (d / "config.json").write_text("{not json")
     with pytest.raises(ValueError, match="config.json: missing or malformed"):
         R.build_report(tmp_path)
@@ -187,3 +284,11 @@ def test_bad_results_dirs_give_clear_errors(tmp_path):
                        capture_output=True, text=True)
     assert r.returncode == 2 and r.stderr.strip().count("\n") == 0
     assert r.stderr.startswith("error: no results directory")
+
+
+def test_final_return_is_one_rule_over_the_evaluations(tmp_path):
+    d = write_run(tmp_path, "ppo", "flat", 2)
+    assert A.run_final_return(d) == pytest.approx(47 / 40)  # mean of the evaluations at 38 and 40
+    assert A.final_window([10, 20, 30, 40], 40, 0.1).tolist() == [False, False, False, True]
+    assert A.final_window([950, 1000], 1000, 0.1).tolist() == [True, True]
+    assert A.final_window([900, 950, 1000], 1000, 0.1).tolist() == [False, True, True]

@@ -1,0 +1,142 @@
+"""The report's statistics, numpy only: percentile-bootstrap intervals over
+seeds, paired by seed, the bounds that censored values give, and verdicts.
+
+Paper section
+-------------
+None: the paper reports one number per cell with no uncertainty and no seed
+count (Sec. 4.3-4.4). These are the tools with which `analysis.py` puts an
+interval on every mean, difference and claim of the report.
+
+What we chose
+-------------
+* Resampling unit: the seed. A statistic is computed from groups (one per
+  terrain), each a [V, n] matrix: V variants by n seeds, a column being one
+  seed, so the variants of a group are *paired by seed* (seed k of ECIM is
+  compared with seed k of PPO). A bootstrap replicate draws n columns with
+  replacement in every group independently (terrains are separate runs), and
+  the statistic is evaluated on the replicate's column means.
+* Interval: the 95 % percentile interval of 2000 replicates (Efron &
+  Tibshirani 1993, ch. 13); point estimate: the statistic of the full means.
+  The generator is numpy's default, seeded by CRC32 of a key that names the
+  quantity, so an interval does not depend on which other cells exist and the
+  report is byte-identical from identical runs.
+* One seed: no interval (NaN); the report says "1 seed: anecdote" and no
+  verdict is resolved. Every group needs at least 2 seeds.
+* Censored values (a seed that never reaches R*): the value used is the
+  censoring point, a lower bound of the true value. A statistic that is
+  nondecreasing (sign +1) in a censored variant is then itself a lower bound
+  (">"), one that is nonincreasing (sign -1) an upper bound ("<"), one that is
+  neither, or lower- and upper-bounded at once, is unbounded ("?").
+* Verdict on "the statistic is > 0" (or "< 0"): supported when the interval
+  lies wholly on that side and the bound cannot move it back (a ">" bound
+  only makes a positive statistic more positive); contradicted when it lies
+  wholly on the other side under the same condition; otherwise not resolved.
+
+References
+----------
+B. Efron and R. J. Tibshirani, "An Introduction to the Bootstrap", Chapman &
+Hall 1993 (ch. 13, the percentile interval).
+"""
+from __future__ import annotations
+
+import math
+import zlib
+
+import numpy as np
+
+N_BOOT = 2000
+LEVEL = 0.95
+SUPPORTED, CONTRADICTED, NOT_RESOLVED = "supported", "contradicted", "not resolved"
+ANECDOTE = "1 seed: anecdote"
+
+
+def rng_for(key: str) -> np.random.Generator:
+    """numpy's default generator seeded by CRC32 of `key`."""
+    return np.random.default_rng(zlib.crc32(key.encode()))
+
+
+def bootstrap(groups, stat, key: str, n_boot: int = N_BOOT, level: float = LEVEL):
+    """Percentile bootstrap of stat over seeds, paired within each group.
+
+    groups: a list of [V, n_g] arrays (the same V variants in every group).
+    stat: maps a list of [..., V] arrays of column means (one per group) to an
+    array of shape [...]; it is called once on the full means and once on all
+    replicates at once. Returns (estimate, lo, hi, n_min), lo = hi = NaN when
+    some group has fewer than 2 seeds.
+    """
+    groups = [np.atleast_2d(np.asarray(g, dtype=np.float64)) for g in groups]
+    if not groups or min(g.shape[1] for g in groups) == 0:
+        return math.nan, math.nan, math.nan, 0
+    est = float(stat([g.mean(axis=1) for g in groups]))
+    n_min = min(g.shape[1] for g in groups)
+    if n_min < 2:
+        return est, math.nan, math.nan, n_min
+    rng = rng_for(key)
+    reps = []
+    for g in groups:
+        idx = rng.integers(0, g.shape[1], size=(n_boot, g.shape[1]))
+        reps.append(g[:, idx].mean(axis=2).T)  # [n_boot, V]: means of the resampled columns
+    with np.errstate(all="ignore"):
+        b = np.asarray(stat(reps), dtype=np.float64)
+    b = b[np.isfinite(b)]
+    if not b.size:
+        return est, math.nan, math.nan, n_min
+    lo, hi = np.percentile(b, [50 * (1 - level), 50 * (1 + level)])
+    return est, float(lo), float(hi), n_min
+
+
+def mean_ci(values, key: str, n_boot: int = N_BOOT, level: float = LEVEL):
+    """(mean, lo, hi) of one sample; lo = hi = NaN for fewer than 2 values."""
+    v = np.asarray(values, dtype=np.float64).reshape(1, -1)
+    est, lo, hi, _ = bootstrap([v], lambda ms: ms[0][..., 0], key, n_boot, level)
+    return est, lo, hi
+
+
+def paired_difference(a, b, key: str, n_boot: int = N_BOOT, level: float = LEVEL):
+    """(mean of a - b, lo, hi, n) for two samples paired by position (by seed)."""
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    if a.shape != b.shape or a.ndim != 1:
+        raise ValueError("paired samples need the same 1-D shape")
+    return bootstrap([np.stack([a, b])], lambda ms: ms[0][..., 0] - ms[0][..., 1], key, n_boot, level)
+
+
+def bound(censored, signs) -> str:
+    """'=' exact, '>' a lower bound, '<' an upper bound, '?' unbounded: the
+    statistic's bound when variant i has censored values (censored[i]) and the
+    statistic is nondecreasing (signs[i] = +1), nonincreasing (-1) or neither
+    (0) in that variant's values."""
+    dirs = {{1: ">", -1: "<"}.get(s, "?") for c, s in zip(censored, signs) if c}
+    return "=" if not dirs else dirs.pop() if len(dirs) == 1 else "?"
+
+
+def verdict(est: float, lo: float, hi: float, bnd: str, expect: int, n_min: int) -> tuple[str, str]:
+    """(verdict, why) for the claim sign(statistic) == expect (+1 or -1)."""
+    if not np.isfinite(est):
+        return NOT_RESOLVED, "no data"
+    if n_min < 2:
+        return NOT_RESOLVED, ANECDOTE
+    if not (np.isfinite(lo) and np.isfinite(hi)):
+        return NOT_RESOLVED, "no interval"
+    up, down = bnd in ("=", ">"), bnd in ("=", "<")  # the true value can only be higher / lower
+    pos, neg = lo > 0 and up, hi < 0 and down
+    if (expect > 0 and pos) or (expect < 0 and neg):
+        return SUPPORTED, "interval excludes zero"
+    if (expect > 0 and neg) or (expect < 0 and pos):
+        return CONTRADICTED, "interval excludes zero, opposite sign"
+    if lo <= 0 <= hi:
+        return NOT_RESOLVED, "interval spans zero"
+    return NOT_RESOLVED, "censored: only a bound is known"
+
+
+def combine(verdicts) -> tuple[str, str]:
+    """A claim made of several comparisons ("best of all"): supported if every
+    part is, contradicted if any part is, else not resolved (the first reason)."""
+    verdicts = list(verdicts)
+    if not verdicts:
+        return NOT_RESOLVED, "no data"
+    if all(v == SUPPORTED for v, _ in verdicts):
+        return SUPPORTED, "every comparison excludes zero"
+    bad = [w for v, w in verdicts if v == CONTRADICTED]
+    if bad:
+        return CONTRADICTED, bad[0]
+    return NOT_RESOLVED, next(w for v, w in verdicts if v != SUPPORTED)
