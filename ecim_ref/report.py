@@ -62,7 +62,7 @@ def budget_statement(a: Analysis) -> str:
             f"{b['iterations']} iterations = {per:,} env steps{f' ({_human(per)})' if per >= 1e4 else ''}; "
             f"seeds {', '.join(map(str, seeds))} "
             f"({counts[0] if len(counts) == 1 else f'{counts[0]}..{counts[-1]}'} per variant and terrain); "
-            f"{len(runs)} runs. The paper (Sec. 4.1): 2048 × 24 × 2000 = {paper:,} env steps ({_human(paper)}) "
+            f"{len(runs)} run{'s' if len(runs) != 1 else ''}. The paper (Sec. 4.1): 2048 × 24 × 2000 = {paper:,} env steps ({_human(paper)}) "
             "per run, "
             f"seeds not stated; ours is {per / paper:.3g} of it ({100 * per / paper:.3g} %).")
     if per < paper:

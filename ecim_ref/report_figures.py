@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import io
 import math
+import textwrap
 import warnings
 
 import numpy as np
@@ -65,7 +66,7 @@ def _grid(a: Analysis, title: str):
     axes = fig.subplots(nr, nc, squeeze=False).ravel()
     for ax in axes[n:]:
         ax.set_visible(False)
-    fig.suptitle(title)
+    fig.suptitle(textwrap.fill(title, width=48 * nc), fontsize=10)  # wrapped to the figure's width
     return fig, dict(zip(a.terrains, axes))
 
 
