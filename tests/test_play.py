@@ -1,0 +1,163 @@
+"""play.py / video.py: frames of a policy to GIF (and MP4 with the video extra), the GL hint, training clips."""
+
+from __future__ import annotations
+
+import types
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ecim_ref import play, video
+
+ROOT = Path(__file__).resolve().parents[1]
+POLICY = ROOT / "docs" / "ppo_flat_s1" / "policy.pt"
+
+
+def test_schedule_parsing():
+    s = video.parse_schedule("0:1,0,0; 4:0,0,1;8:0,0,0")
+    assert s == ((0.0, (1.0, 0.0, 0.0)), (4.0, (0.0, 0.0, 1.0)), (8.0, (0.0, 0.0, 0.0)))
+    assert video.command_at(s, 3.99) == (1.0, 0.0, 0.0)
+    assert video.command_at(s, 4.0) == (0.0, 0.0, 1.0)
+    assert video.command_at(s, 100.0) == (0.0, 0.0, 0.0)
+    assert video.parse_schedule("demo") == video.DEMO_SCHEDULE
+    assert video.parse_schedule("2:1,0,0")[0] == (0.0, (0.0, 0.0, 0.0))  # stand until the first entry
+    for bad in ("", "1,0,0", "0:1,0", "x:1,0,0", "-1:0,0,0"):
+        with pytest.raises(ValueError):
+            video.parse_schedule(bad)
+
+
+def _gl_or_skip():
+    import mujoco
+    m = mujoco.MjModel.from_xml_string("<mujoco><worldbody><geom size='1 1 0.1' type='plane'/></worldbody></mujoco>")
+    try:
+        video.make_renderer(m, 32, 24).close()
+    except video.GLBackendMissing as e:
+        pytest.skip(f"no GL backend here: {e}")
+
+
+def _args(out, *extra):
+    p = play.add_arguments(__import__("argparse").ArgumentParser())
+    return p.parse_args([str(POLICY), "--out", str(out), "--seconds", "0.2", "--width", "64", "--height", "48",
+                         "--no-progress", *extra])
+
+
+@pytest.mark.mujoco
+def test_play_writes_a_gif_of_the_policy(tmp_path, capsys):
+    Image = pytest.importorskip("PIL.Image")
+    _gl_or_skip()
+    out = tmp_path / "walk.gif"
+    assert play.run(_args(out, "--command", "1,0,0")) == 0
+    assert "wrote" in capsys.readouterr().out
+    im = Image.open(out)
+    assert im.size == (64, 48) and im.n_frames == 6  # 0.2 s at 25 fps, both ends
+    frames = []
+    for i in range(im.n_frames):
+        im.seek(i)
+        frames.append(np.asarray(im.convert("RGB"), dtype=np.int32))
+    assert frames[0].std() > 5  # not a blank frame
+    assert np.abs(frames[-1] - frames[0]).mean() > 0.1  # the robot moved
+
+
+@pytest.mark.mujoco
+def test_two_robots_side_by_side_and_a_schedule(tmp_path):
+    Image = pytest.importorskip("PIL.Image")
+    _gl_or_skip()
+    out = tmp_path / "two.gif"
+    assert play.run(_args(out, "--command=0,0.5,0", "--command=1,0,0", "--no-label")) == 0
+    assert Image.open(out).size == (128, 48)
+    out2 = tmp_path / "sched.gif"
+    assert play.run(_args(out2, "--schedule", "0:1,0,0;0.1:0,0,1", "--stochastic")) == 0
+    assert out2.stat().st_size > 0
+
+
+@pytest.mark.mujoco
+def test_play_writes_an_mp4_with_the_video_extra(tmp_path):
+    pytest.importorskip("imageio_ffmpeg")
+    iio = pytest.importorskip("imageio.v2")
+    _gl_or_skip()
+    out = tmp_path / "walk.mp4"
+    assert play.run(_args(out)) == 0
+    r = iio.get_reader(out)
+    assert r.count_frames() == 6
+    r.close()
+
+
+def test_missing_gl_backend_prints_the_install_hint(tmp_path, monkeypatch, capsys):
+    def no_backend(name):
+        raise ImportError(f"cannot load {name}")
+    monkeypatch.setattr(video, "_backend_class", no_backend)
+    assert play.run(_args(tmp_path / "x.gif")) == 3
+    err = capsys.readouterr().err
+    assert video.GL_HINT in err and "apt-get install" in err and "Traceback" not in err
+    assert not (tmp_path / "x.gif").exists()
+
+
+def test_cli_with_a_gl_backend_that_is_not_installed(tmp_path):
+    """MUJOCO_GL=osmesa where libOSMesa is missing: `import mujoco` itself fails; play prints the hint, rc 3."""
+    import os
+    import subprocess
+    import sys
+    env = dict(os.environ, MUJOCO_GL="osmesa")
+    env.pop("PYOPENGL_PLATFORM", None)  # as in a fresh shell (this process's EGL import set it)
+    r = subprocess.run([sys.executable, "-m", "ecim_ref", "play", str(POLICY), "--seconds", "0.04", "--width", "32",
+                        "--height", "24", "--no-progress", "--out", str(tmp_path / "x.gif")],
+                       cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
+    if r.returncode == 0:
+        pytest.skip("OSMesa is installed here: the video was rendered")
+    assert r.returncode == 3, r.stderr
+    assert "Traceback" not in r.stderr and video.GL_HINT in r.stderr
+
+
+def test_bad_arguments_exit_2(tmp_path, capsys):
+    assert play.run(_args(tmp_path / "x.avi")) == 2
+    assert play.run(_args(tmp_path / "x.gif", "--robots", "0")) == 2
+    p = play.add_arguments(__import__("argparse").ArgumentParser())
+    assert play.run(p.parse_args([str(tmp_path / "none.pt"), "--out", str(tmp_path / "x.gif")])) == 2
+    assert capsys.readouterr().err.count("error:") == 3
+
+
+@pytest.mark.mujoco
+def test_video_evaluator_writes_clips_at_evaluation_time(tmp_path):
+    pytest.importorskip("PIL.Image")
+    _gl_or_skip()
+    import torch
+    from ecim_ref import config as C
+    from ecim_ref.evaluate import load_policy
+    ac, _ = load_policy(POLICY)
+    cfg = C.TrainConfig(variant="ppo", terrain="flat", budget="smoke", iterations=8, nthread=1)
+    tr = types.SimpleNamespace(ac=ac, cfg=cfg, out=tmp_path, iteration=0, budget=cfg.resolved_budget(),
+                               device=torch.device("cpu"), eval_seed=0)
+    calls = []
+    ev = video.video_evaluator(lambda t: calls.append(t.iteration) or {"iteration": t.iteration}, every=4,
+                               seconds=0.1, width=48, height=32, suffix=".gif")
+    for it in (2, 4, 6, 8):
+        tr.iteration = it
+        assert ev(tr) == {"iteration": it}  # the evaluation row, unchanged
+    assert calls == [2, 4, 6, 8]
+    assert sorted(p.name for p in (tmp_path / "videos").iterdir()) == ["iter_000002.gif", "iter_000004.gif",
+                                                                        "iter_000008.gif"]
+    with pytest.raises(ValueError):
+        video.video_evaluator(lambda t: {}, every=0)
+    with pytest.raises(ValueError, match="no-eval"):
+        video.video_evaluator(None, every=10)
+
+
+@pytest.mark.mujoco
+def test_training_clips_change_no_number_of_training(tmp_path):
+    pytest.importorskip("PIL.Image")
+    _gl_or_skip()
+    from ecim_ref import config as C
+    from ecim_ref.evaluate import make_evaluator
+    from ecim_ref.train import train
+
+    def run(out, wrap):
+        cfg = C.TrainConfig(variant="ppo", terrain="flat", budget="smoke", seed=2, nthread=1, torch_threads=1)
+        ev = make_evaluator(out)
+        if wrap:
+            ev = video.video_evaluator(ev, every=2, seconds=0.1, width=32, height=24, suffix=".gif")
+        train(cfg, out, progress=False, evaluator=ev)
+        return (out / "metrics.csv").read_text(), (out / "eval.csv").read_text()
+
+    assert run(tmp_path / "plain", False) == run(tmp_path / "video", True)
+    assert sorted(p.name for p in (tmp_path / "video" / "videos").iterdir()) == ["iter_000002.gif", "iter_000003.gif"]
