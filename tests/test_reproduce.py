@@ -32,6 +32,7 @@ def uninterrupted(tmp_path_factory):
     return out, r.stdout
 
 
+@pytest.mark.mujoco
 def test_smoke_end_to_end_writes_report_tables_and_figures(uninterrupted):
     out, stdout = uninterrupted
     md = out / "report" / "report.md"
@@ -59,6 +60,7 @@ def test_smoke_end_to_end_writes_report_tables_and_figures(uninterrupted):
             assert {"config.json", "metrics.csv", "eval.csv", "checkpoint.pt"} <= {p.name for p in run.iterdir()}
 
 
+@pytest.mark.mujoco
 def test_interrupted_plan_resumes_to_a_byte_identical_report(uninterrupted, tmp_path):
     ref, _ = uninterrupted
     out = tmp_path / "b"
@@ -78,6 +80,7 @@ def test_interrupted_plan_resumes_to_a_byte_identical_report(uninterrupted, tmp_
         assert (r.out / "eval.csv").read_bytes() == (twin / "eval.csv").read_bytes()
 
 
+@pytest.mark.mujoco
 def test_a_finished_plan_is_not_retrained_nor_calibrated(uninterrupted):
     ref, _ = uninterrupted
     said = []
@@ -139,6 +142,7 @@ def test_the_overall_bar_moves_every_iteration(tmp_path, monkeypatch):
     assert seen == [("initial", 0), "it1", 1, "it2", 1, "it3", 1]
 
 
+@pytest.mark.mujoco
 def test_train_calls_on_iteration_after_evaluation_and_checkpoint(tmp_path):
     from ecim_ref.train import train
     cfg = C.TrainConfig(variant="ppo", terrain="flat", seed=1, budget="smoke", nthread=1, torch_threads=1)

@@ -59,6 +59,7 @@ def probe_points(t, rng, n_uniform=200, n_edge=100):
     return np.r_[x, xe], np.r_[y, ye], n_uniform
 
 
+@pytest.mark.mujoco
 def test_defaults_shape_and_frame():
     t = make_terrain("flat")
     assert t.heights.shape == (901, 421) and t.heights.dtype == np.float32
@@ -163,6 +164,7 @@ def test_pure_and_deterministic():
     assert not make_terrain("rough").heights.flags.writeable
 
 
+@pytest.mark.mujoco
 @pytest.mark.parametrize("name", ["rough", "stairs_up", "stairs_down", "stepping_stones", "slope"])
 def test_height_at_matches_mujoco_rays(name):
     t = make_terrain(name, num_rows=3, num_cols=2, seed=2, difficulties=[0.3, 0.6, 0.9])
@@ -180,6 +182,7 @@ def test_height_at_matches_mujoco_rays(name):
         assert np.abs(bilinear - ray[n_uniform:]).max() > 1e-3
 
 
+@pytest.mark.mujoco
 def test_height_at_matches_mujoco_collision():
     t = make_terrain("stairs_up", num_rows=3, num_cols=1, difficulties=[0.3, 0.6, 0.9])
     rng, radius, gap = np.random.default_rng(1), 0.005, 0.003
@@ -208,6 +211,7 @@ def test_height_at_matches_mujoco_collision():
     assert np.allclose(dist, gap, atol=1e-4)
 
 
+@pytest.mark.mujoco
 def test_write_hfield_replaces_terrain():
     kw = dict(num_rows=3, num_cols=2, difficulties=[0.3, 0.6, 0.9])
     new = make_terrain("stairs_down", **kw)
