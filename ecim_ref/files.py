@@ -19,9 +19,13 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
     """Write a file so that it is either the old or the whole new one."""
     path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    with open(tmp, "wb") as f:
-        f.write(data)
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)  # no temp file left behind by a failed write
+        raise
 
 
 def atomic_write_text(path: Path, text: str) -> None:

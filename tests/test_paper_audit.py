@@ -154,8 +154,6 @@ def test_failed_replace_keeps_old_file(tmp_path, monkeypatch):
     assert [p.name for p in tmp_path.iterdir() if not p.name.startswith(".")] == ["audit.md"]
 
 
-@pytest.mark.xfail(strict=True, reason="ecim_ref/files.py:atomic_write_bytes leaves its temp file when the write or "
-                                       "os.replace fails (fix asked of files.py's owner; then drop this mark)")
 def test_failed_replace_leaves_no_temp_file(tmp_path, monkeypatch):
     _failed_replace(tmp_path, monkeypatch)
     assert [p.name for p in tmp_path.iterdir()] == ["audit.md"]

@@ -1,0 +1,79 @@
+"""The golden run: a smoke run of every variant on rough ground, committed.
+
+`tests/test_golden.py` trains the same runs afresh and compares them with the
+files here, to a tolerance tight enough to catch a changed formula and loose
+enough for another x86 CPU. A deliberate change of the numbers regenerates
+them with one command (and the commit says why):
+
+    .venv/bin/python tests/golden.py
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+GOLDEN = HERE / "golden"
+TERRAIN = "rough"
+FILES = ("metrics.csv", "eval.csv")
+RTOL, ATOL = 1e-3, 1e-5
+"""Relative and absolute tolerance per value (measured CPU-to-CPU noise is far below)."""
+
+
+def run(variant: str, out: Path) -> Path:
+    """Train the golden smoke run of `variant` into `out`; returns `out`."""
+    from ecim_ref import config as C
+    from ecim_ref.evaluate import make_evaluator
+    from ecim_ref.train import train
+
+    cfg = C.TrainConfig(variant=variant, terrain=TERRAIN, budget="smoke", seed=1, nthread=1, torch_threads=1)
+    train(cfg, out, progress=False, evaluator=make_evaluator(out))
+    return out
+
+
+def differences(fresh: Path, golden: Path) -> list[str]:
+    """Human-readable differences between two runs' CSVs (empty when they agree)."""
+    from ecim_ref.files import read_csv
+
+    out = []
+    for name in FILES:
+        a, b = read_csv(fresh / name), read_csv(golden / name)
+        if len(a) != len(b) or (a and list(a[0]) != list(b[0])):
+            out.append(f"{name}: rows/columns differ ({len(a)} vs {len(b)} rows)")
+            continue
+        for i, (ra, rb) in enumerate(zip(a, b)):
+            for k in ra:
+                x, y = ra[k], rb[k]
+                if x == y:
+                    continue
+                try:
+                    fx, fy = float(x), float(y)
+                except ValueError:
+                    out.append(f"{name} row {i} {k}: {x!r} != {y!r}")
+                    continue
+                both_nan = math.isnan(fx) and math.isnan(fy)
+                if not both_nan and not math.isclose(fx, fy, rel_tol=RTOL, abs_tol=ATOL):
+                    out.append(f"{name} row {i} {k}: {fx!r} != {fy!r}")
+    return out
+
+
+def regenerate() -> None:
+    from ecim_ref.config import VARIANTS
+    import shutil
+    import tempfile
+
+    for v in VARIANTS:
+        with tempfile.TemporaryDirectory() as d:
+            run(v, Path(d))
+            dest = GOLDEN / v
+            dest.mkdir(parents=True, exist_ok=True)
+            for name in FILES:
+                shutil.copyfile(Path(d) / name, dest / name)
+        print(f"wrote {GOLDEN / v}")
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, str(HERE.parent))
+    regenerate()
