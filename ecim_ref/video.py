@@ -27,13 +27,11 @@ import math
 import os
 from pathlib import Path
 
-os.environ.setdefault("MUJOCO_GL", "egl")  # only effective when mujoco is not imported yet
+import mujoco  # loads the MUJOCO_GL backend, when one is named; play.run reports a missing one
+import numpy as np
+import torch
 
-import mujoco  # noqa: E402  (loads the MUJOCO_GL backend; play.run reports a missing one)
-import numpy as np  # noqa: E402
-import torch  # noqa: E402
-
-from .play import GL_HINT  # noqa: E402  (one line, defined where it is printed)
+from .play import GL_HINT  # one line, defined where it is printed
 
 VIDEO_HINT = "MP4 needs imageio and imageio-ffmpeg: pip install 'ecim_ref[video]' (or write a .gif: needs only Pillow)"
 GIF_HINT = "GIF needs Pillow: pip install pillow (or pip install 'ecim_ref[video]')"
@@ -60,13 +58,16 @@ def make_renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Rend
     """A `mujoco.Renderer` on the headless backend MUJOCO_GL names (default egl,
     then osmesa), or GLBackendMissing with GL_HINT.
 
-    The backend is chosen here rather than at `import mujoco` time, so that
-    rendering works even when mujoco was imported before MUJOCO_GL was set.
+    The backend is chosen here rather than at `import mujoco` time (which picks
+    glfw, a windowed one, when MUJOCO_GL is unset), so that rendering works
+    headless whatever imported mujoco first, and this process's environment
+    variables are left as they were (mujoco.egl sets PYOPENGL_PLATFORM).
     """
     from mujoco.rendering.classic import gl_context
     wanted = os.environ.get("MUJOCO_GL", "").strip().lower()
     names = [wanted] if wanted in ("egl", "osmesa", "glfw") else ["egl", "osmesa"]
     errors = []
+    platform = os.environ.get("PYOPENGL_PLATFORM")
     for name in names:
         saved = getattr(gl_context, "GLContext", None)
         try:
@@ -76,6 +77,10 @@ def make_renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Rend
             errors.append(f"{name}: {type(e).__name__}: {str(e).splitlines()[0][:100] if str(e) else ''}")
         finally:
             gl_context.GLContext = saved
+            if platform is None:
+                os.environ.pop("PYOPENGL_PLATFORM", None)
+            else:
+                os.environ["PYOPENGL_PLATFORM"] = platform
     raise GLBackendMissing(f"no OpenGL backend ({'; '.join(errors)})")
 
 
@@ -243,7 +248,7 @@ class _Mp4Writer:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.tmp = self.path.with_name(self.path.stem + ".tmp" + self.path.suffix)
-        self.w = iio.get_writer(self.tmp, fps=fps, codec="libx264", quality=7, macro_block_size=16,
+        self.w = iio.get_writer(self.tmp, fps=fps, codec="libx264", quality=7, macro_block_size=2,
                                 ffmpeg_log_level="error", pixelformat="yuv420p")
 
     def append(self, frame: np.ndarray) -> None:
