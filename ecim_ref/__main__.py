@@ -1,8 +1,20 @@
-"""Command line: `python -m ecim_ref {train,evaluate,bench,audit,sweep,plot,report,reproduce} ...`."""
+"""Command line: `python -m ecim_ref COMMAND ...`, every COMMAND registered in the table COMMANDS.
+
+A command is a module with `add_arguments(parser)` and `run(args) -> int`
+(sweep, reproduce, play, export) or, where the module doing the work has no
+command line of its own (train, evaluate, bench, audit, plot, report), an
+adapter class here with the same two functions. Only the chosen command's
+module is imported, so `report`, `plot` and `audit` start without torch or
+MuJoCo. `train`, `sweep` and `reproduce` take every configuration field with
+`--set NAME=VALUE` (`--help-config` lists them). Bad input (a wrong value, a
+missing file, an unreadable checkpoint) prints one line `error: ...` on stderr
+and exits 2, without a traceback.
+"""
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import sys
 from pathlib import Path
@@ -18,167 +30,230 @@ def _floats(text: str) -> list[float]:
     return vals
 
 
-def build_parser() -> argparse.ArgumentParser:
-    from .config import BUDGETS, VARIANTS
-    p = argparse.ArgumentParser(prog="python -m ecim_ref", description=__doc__)
-    sub = p.add_subparsers(dest="cmd", required=True, metavar="{train,evaluate,bench,audit,sweep,plot,report,reproduce}")
+# Adapters: the commands whose working module has no command line of its own.
+# Each has the interface of a command module: add_arguments(parser), run(args) -> int.
 
-    t = sub.add_parser("train", help="train one variant on one terrain")
-    t.add_argument("--variant", default="ppo", help=f"one of {', '.join(VARIANTS)}")
-    t.add_argument("--terrain", default="flat")
-    t.add_argument("--budget", default="standard", help=f"one of {', '.join(BUDGETS)}")
-    t.add_argument("--seed", type=int, default=1)
-    t.add_argument("--out", required=True, type=Path)
-    t.add_argument("--num-envs", type=int, default=0)
-    t.add_argument("--iterations", type=int, default=0)
-    t.add_argument("--nthread", type=int, default=2)
-    t.add_argument("--torch-threads", type=int, default=2)
-    t.add_argument("--device", default="cpu")
-    t.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
-    t.add_argument("--no-eval", action="store_true", help="skip the periodic evaluations")
-    t.add_argument("--no-progress", action="store_true")
+class Train:
+    """`train`: one run of train.train, its configuration from config.py's fields."""
 
-    e = sub.add_parser("evaluate", help="run a checkpoint's deterministic policy")
-    e.add_argument("checkpoint", type=Path)
-    e.add_argument("--terrain", default=None, help="default: the checkpoint's")
-    e.add_argument("--command", type=_floats, action="append", help="vx,vy,yaw_rate (repeatable; write --command=-0.5,0,0 when it starts with a minus)")
-    e.add_argument("--seconds", type=float, default=20.0)
-    e.add_argument("--robots", type=int, default=1, help="robots per command")
-    e.add_argument("--seed", type=int, default=0)
-    e.add_argument("--nthread", type=int, default=2)
-    e.add_argument("--json", type=Path, help="also write the results here")
+    SHORTHANDS = ("variant", "terrain", "budget", "seed", "num_envs", "iterations", "nthread", "torch_threads",
+                  "device")
 
-    b = sub.add_parser("bench", help="benchmarks that print their figures")
-    b.add_argument("what", choices=["env", "train"])
-    b.add_argument("--terrain", default="flat")
-    b.add_argument("--num-envs", type=int, default=1024)
-    b.add_argument("--nthread", type=int, default=2)
-    b.add_argument("--steps", type=int, default=200, help="policy steps timed (env)")
-    b.add_argument("--iterations", type=int, default=3, help="iterations timed (train)")
-    b.add_argument("--budget", default="standard")
-    b.add_argument("--variants", default="ppo,ecim")
+    @staticmethod
+    def add_arguments(p) -> None:
+        from .config import add_cli_arguments
+        add_cli_arguments(p, Train.SHORTHANDS)
+        p.add_argument("--out", required=True, type=Path)
+        p.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
+        p.add_argument("--no-eval", action="store_true", help="skip the periodic evaluations")
+        p.add_argument("--no-progress", action="store_true")
 
-    a = sub.add_parser("audit", help="recompute the paper's derived numbers from its own tables")
-    a.add_argument("--out", type=Path)
+    @staticmethod
+    def run(args) -> int:
+        from .config import config_from_args
+        cfg = config_from_args(args, Train.SHORTHANDS)  # validated before torch and MuJoCo load
+        from .evaluate import make_evaluator
+        from .train import train
+        ev = None if args.no_eval else make_evaluator(args.out)
+        tr = train(cfg, args.out, resume=args.resume, progress=not args.no_progress, evaluator=ev)
+        print(f"done: {tr.iteration} iterations, {tr.env_steps} env steps -> {args.out}")
+        return 0
 
-    pl = sub.add_parser("plot", help="draw one run's learning curve as a PNG")
-    pl.add_argument("run_dir", type=Path)
-    pl.add_argument("--out", type=Path, required=True)
-    pl.add_argument("--title", default=None)
 
-    s = sub.add_parser("sweep", help="grid search over ECIM's unpublished hyper-parameters (Sec. 3.4)")
-    s.add_argument("--terrain", default="rough")
-    s.add_argument("--budget", default="quick")
-    s.add_argument("--iterations", type=int, default=0)
-    s.add_argument("--num-envs", type=int, default=0)
-    s.add_argument("--seed", type=int, default=1)
-    s.add_argument("--grid", action="append", default=[],
-                   help="NAME=V1,V2,... for beta_max, tau, eta (all three etas), lambda (both), sigma; repeatable")
-    s.add_argument("--out", type=Path, required=True)
-    s.add_argument("--nthread", type=int, default=2)
-    s.add_argument("--torch-threads", type=int, default=2)
+class Evaluate:
+    """`evaluate`: evaluate.evaluate_checkpoint over fixed commands."""
 
-    r = sub.add_parser("report", help="the paper's Tables 2-9 and Figs. 5-9 from a results directory")
-    r.add_argument("results", type=Path, help="a folder holding runs/<variant>/<terrain>/seed<k>/")
-    r.add_argument("--out", type=Path, help="default: RESULTS/report")
-    r.add_argument("--r-star-fraction", type=float, default=0.9, help="R* = this x the best final return")
-    r.add_argument("--final-fraction", type=float, default=0.1, help="final return = mean over this last share")
-    r.add_argument("--window", type=int, default=0, help="K of eq. (22); 0: iterations // 20")
+    @staticmethod
+    def add_arguments(e) -> None:
+        from .config import TrainConfig
+        e.add_argument("checkpoint", type=Path)
+        e.add_argument("--terrain", default=None, help="default: the checkpoint's")
+        e.add_argument("--command", type=_floats, action="append",
+                       help="vx,vy,yaw_rate (repeatable; write --command=-0.5,0,0 when it starts with a minus)")
+        e.add_argument("--seconds", type=float, default=20.0)
+        e.add_argument("--robots", type=int, default=1, help="robots per command")
+        e.add_argument("--seed", type=int, default=0)
+        e.add_argument("--nthread", type=int, default=TrainConfig().nthread)
+        e.add_argument("--json", type=Path, help="also write the results here")
 
-    from .reproduce import add_arguments as reproduce_arguments
-    reproduce_arguments(sub.add_parser("reproduce", help="train variants x terrains x seeds, then report"))
+    @staticmethod
+    def run(args) -> int:
+        from .evaluate import evaluate_checkpoint
+        res = evaluate_checkpoint(args.checkpoint, args.terrain, args.command or [[1.0, 0.0, 0.0]], args.seconds,
+                                  args.robots, args.seed, args.nthread)
+        for r in res:
+            print(f"command vx={r['command'][0]:+.2f} vy={r['command'][1]:+.2f} yaw={r['command'][2]:+.2f}: "
+                  f"distance {r['distance']:.2f} m in {args.seconds:g} s, mean |v - v_cmd| {r['vel_error']:.3f} m/s, "
+                  f"mean |w - w_cmd| {r['yaw_error']:.3f} rad/s, falls {r['falls']}")
+        if args.json:
+            from .files import atomic_write_text
+            atomic_write_text(args.json, json.dumps(res, indent=2) + "\n")
+        return 0
+
+
+class Bench:
+    """`bench`: bench.py's figures, printed."""
+
+    @staticmethod
+    def add_arguments(b) -> None:
+        from .config import TrainConfig
+        b.add_argument("what", choices=["env", "train"])
+        b.add_argument("--terrain", default="flat")
+        b.add_argument("--num-envs", type=int, default=1024)
+        b.add_argument("--nthread", type=int, default=TrainConfig().nthread)
+        b.add_argument("--steps", type=int, default=200, help="policy steps timed (env)")
+        b.add_argument("--iterations", type=int, default=3, help="iterations timed (train)")
+        b.add_argument("--budget", default=TrainConfig().budget)
+        b.add_argument("--variants", default="ppo,ecim")
+
+    @staticmethod
+    def run(args) -> int:
+        from . import bench
+        if args.what == "env":
+            r = bench.bench_env(args.terrain, args.num_envs, args.nthread, args.steps)
+            print(f"terrain {r['terrain']}  N={r['num_envs']}  T={r['nthread']}  decimation={r['decimation']}")
+            print(f"  environment : {r['env_steps_per_s']:10.0f} policy steps/s")
+            print(f"  raw Batch   : {r['raw_policy_steps_per_s']:10.0f} policy steps/s "
+                  f"({r['raw_physics_steps_per_s']:.0f} physics steps/s)")
+            print(f"  ratio env/raw: {r['ratio']:.3f}")
+        else:
+            rows = bench.bench_train(args.variants.split(","), args.terrain, args.budget, args.iterations,
+                                     args.nthread, 2, args.num_envs)
+            print("| variant | N x steps | collect s/it | learn s/it | total s/it | ratio to PPO |")
+            print("|---|---|---|---|---|---|")
+            for r in rows:
+                print(f"| {r['variant']} | {r['num_envs']} x {r['num_steps']} | {r['collect_s']:.2f} | "
+                      f"{r['learn_s']:.2f} | {r['iteration_s']:.2f} | {r['ratio_to_ppo']:.3f} |")
+        return 0
+
+
+class Audit:
+    """`audit`: paper_audit.main (numpy only)."""
+
+    @staticmethod
+    def add_arguments(a) -> None:
+        a.add_argument("--out", type=Path)
+
+    @staticmethod
+    def run(args) -> int:
+        from .paper_audit import main as audit_main
+        return audit_main(["--out", str(args.out)] if args.out else [])
+
+
+class Plot:
+    """`plot`: plot.plot_run."""
+
+    @staticmethod
+    def add_arguments(pl) -> None:
+        pl.add_argument("run_dir", type=Path)
+        pl.add_argument("--out", type=Path, required=True)
+        pl.add_argument("--title", default=None)
+
+    @staticmethod
+    def run(args) -> int:
+        from .plot import plot_run
+        print(f"wrote {plot_run(args.run_dir, args.out, args.title)}")
+        return 0
+
+
+class Report:
+    """`report`: report.build_report."""
+
+    @staticmethod
+    def add_arguments(r) -> None:
+        r.add_argument("results", type=Path, help="a folder holding runs/<variant>/<terrain>/seed<k>/")
+        r.add_argument("--out", type=Path, help="default: RESULTS/report")
+        r.add_argument("--r-star-fraction", type=float, default=0.9, help="R* = this x the best final return")
+        r.add_argument("--final-fraction", type=float, default=0.1, help="final return = mean over this last share")
+        r.add_argument("--window", type=int, default=0, help="K of eq. (22); 0: iterations // 20")
+
+    @staticmethod
+    def run(args) -> int:
+        from .report import build_report
+        print(build_report(args.results, args.out, args.r_star_fraction, args.final_fraction, args.window or None))
+        return 0
+
+
+COMMANDS = {
+    "train": (Train, "train one variant on one terrain"),
+    "evaluate": (Evaluate, "run a checkpoint's deterministic policy"),
+    "bench": (Bench, "benchmarks that print their figures"),
+    "audit": (Audit, "recompute the paper's derived numbers from its own tables"),
+    "sweep": ("ecim_ref.sweep", "grid search over configuration fields, ranked by evaluation reward (Sec. 3.4)"),
+    "plot": (Plot, "draw one run's learning curve as a PNG"),
+    "report": (Report, "the paper's Tables 2-9 and Figs. 5-9 from a results directory"),
+    "reproduce": ("ecim_ref.reproduce", "train variants x terrains x seeds, then report"),
+    "play": ("ecim_ref.play", "render a checkpoint's policy walking to a video"),
+    "export": ("ecim_ref.export", "export a checkpoint's actor (TorchScript or ONNX)"),
+}
+"""Every subcommand: name -> (module exposing add_arguments(parser) and run(args) -> int,
+or an adapter class above with the same two functions; one-line help)."""
+
+
+class CommandUnavailable(Exception):
+    """A registered command whose module cannot be imported or lacks the interface."""
+
+
+def load_command(name: str):
+    """The object with add_arguments and run of command `name` (its module imported now)."""
+    target = COMMANDS[name][0]
+    if not isinstance(target, str):
+        return target
+    try:
+        mod = importlib.import_module(target)
+    except ModuleNotFoundError as e:
+        if e.name == target:
+            raise CommandUnavailable(f"command {name!r} is not available: module {target} is missing") from None
+        raise CommandUnavailable(f"command {name!r} needs the Python package {e.name!r}, which is not installed"
+                                 ) from None
+    missing = [f for f in ("add_arguments", "run") if not callable(getattr(mod, f, None))]
+    if missing:
+        raise CommandUnavailable(f"command {name!r}: module {target} has no {' or '.join(missing)}()")
+    return mod
+
+
+def build_parser(argv=None) -> argparse.ArgumentParser:
+    """The parser; only the command named in argv (if any) gets its options, so
+    that parsing imports no other command's module."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    p = argparse.ArgumentParser(prog="python -m ecim_ref",
+                                description="ECIM's reference implementation on a vectorised MuJoCo ANYmal C; "
+                                            "`python -m ecim_ref COMMAND --help` for a command's options.")
+    sub = p.add_subparsers(dest="cmd", required=True, metavar="{" + ",".join(COMMANDS) + "}")
+    chosen = argv[0] if argv and not argv[0].startswith("-") else None
+    for name, (_, help_) in COMMANDS.items():
+        sp = sub.add_parser(name, help=help_, description=help_)
+        if name == chosen:
+            load_command(name).add_arguments(sp)
     return p
 
 
-def cmd_train(args) -> int:
-    from . import config as C
-    from .train import train
-    from .evaluate import make_evaluator
-    cfg = C.TrainConfig(variant=args.variant, terrain=args.terrain, budget=args.budget, seed=args.seed,
-                        num_envs=args.num_envs, iterations=args.iterations, nthread=args.nthread,
-                        torch_threads=args.torch_threads, device=args.device)
-    C.variant_config(cfg.variant)  # validates the name
-    cfg.resolved_budget()
-    ev = None if args.no_eval else make_evaluator(args.out)
-    tr = train(cfg, args.out, resume=args.resume, progress=not args.no_progress, evaluator=ev)
-    print(f"done: {tr.iteration} iterations, {tr.env_steps} env steps -> {args.out}")
-    return 0
-
-
-def cmd_evaluate(args) -> int:
-    from .evaluate import evaluate_checkpoint
-    res = evaluate_checkpoint(args.checkpoint, args.terrain, args.command or [[1.0, 0.0, 0.0]], args.seconds,
-                              args.robots, args.seed, args.nthread)
-    for r in res:
-        print(f"command vx={r['command'][0]:+.2f} vy={r['command'][1]:+.2f} yaw={r['command'][2]:+.2f}: "
-              f"distance {r['distance']:.2f} m in {args.seconds:g} s, mean |v - v_cmd| {r['vel_error']:.3f} m/s, "
-              f"mean |w - w_cmd| {r['yaw_error']:.3f} rad/s, falls {r['falls']}")
-    if args.json:
-        from .train import atomic_write_text
-        atomic_write_text(args.json, json.dumps(res, indent=2) + "\n")
-    return 0
-
-
-def cmd_bench(args) -> int:
-    from . import bench
-    if args.what == "env":
-        r = bench.bench_env(args.terrain, args.num_envs, args.nthread, args.steps)
-        print(f"terrain {r['terrain']}  N={r['num_envs']}  T={r['nthread']}  decimation={r['decimation']}")
-        print(f"  environment : {r['env_steps_per_s']:10.0f} policy steps/s")
-        print(f"  raw Batch   : {r['raw_policy_steps_per_s']:10.0f} policy steps/s "
-              f"({r['raw_physics_steps_per_s']:.0f} physics steps/s)")
-        print(f"  ratio env/raw: {r['ratio']:.3f}")
-    else:
-        rows = bench.bench_train(args.variants.split(","), args.terrain, args.budget, args.iterations,
-                                 args.nthread, 2, args.num_envs)
-        print("| variant | N x steps | collect s/it | learn s/it | total s/it | ratio to PPO |")
-        print("|---|---|---|---|---|---|")
-        for r in rows:
-            print(f"| {r['variant']} | {r['num_envs']} x {r['num_steps']} | {r['collect_s']:.2f} | "
-                  f"{r['learn_s']:.2f} | {r['iteration_s']:.2f} | {r['ratio_to_ppo']:.3f} |")
-    return 0
-
-
-def cmd_audit(args) -> int:
-    from .paper_audit import main as audit_main
-    return audit_main(["--out", str(args.out)] if args.out else [])
-
-
-def cmd_plot(args) -> int:
-    from .plot import plot_run
-    print(f"wrote {plot_run(args.run_dir, args.out, args.title)}")
-    return 0
-
-
-def cmd_sweep(args) -> int:
-    from .sweep import run_sweep
-    run_sweep(args)
-    return 0
-
-
-def cmd_report(args) -> int:
-    from .report import build_report
-    print(build_report(args.results, args.out, args.r_star_fraction, args.final_fraction, args.window or None))
-    return 0
-
-
-def cmd_reproduce(args) -> int:
-    from .reproduce import main_args
-    return main_args(args)
+def _user_errors() -> tuple:
+    """The exceptions that mean bad input: one line, exit 2. CheckpointError only
+    if train.py was imported (it cannot have been raised otherwise)."""
+    errs = [ValueError, FileNotFoundError, PermissionError, IsADirectoryError, NotADirectoryError]
+    train = sys.modules.get("ecim_ref.train")
+    if train is not None and hasattr(train, "CheckpointError"):
+        errs.append(train.CheckpointError)
+    return tuple(errs)
 
 
 def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
-    from .train import CheckpointError
+    argv = sys.argv[1:] if argv is None else list(argv)
     try:
-        return {"train": cmd_train, "evaluate": cmd_evaluate, "bench": cmd_bench, "audit": cmd_audit,
-                "sweep": cmd_sweep, "plot": cmd_plot, "report": cmd_report, "reproduce": cmd_reproduce}[args.cmd](args)
-    except (ValueError, CheckpointError, FileNotFoundError, PermissionError) as e:
+        args = build_parser(argv).parse_args(argv)
+        return load_command(args.cmd).run(args)
+    except CommandUnavailable as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except Exception as e:
+        if isinstance(e, _user_errors()):
+            print(f"error: {str(e).splitlines()[0] if str(e) else type(e).__name__}", file=sys.stderr)
+            return 2
+        raise
 
 
 if __name__ == "__main__":

@@ -17,7 +17,8 @@ What the paper leaves open and what we chose
   here; OUT defaults to results/<budget>.
 * A run is finished when its metrics.csv has the budget's iterations and its
   config.json equals the one this plan would write (the execution-only keys
-  device, nthread and torch_threads aside). A run folder with another
+  device, nthread and torch_threads and the recorded code version aside; the
+  plan's configuration includes any `--set NAME=VALUE`). A run folder with another
   configuration is an error, never silently mixed in; a partial run resumes
   from its checkpoint (train(..., resume=True)), bit-identical to an
   uninterrupted one, so an interrupted reproduce gives the same report.
@@ -35,6 +36,8 @@ Gong et al., ECIM paper, Sec. 4.1 and 4.4; Rudin et al., CoRL 2021.
 """
 from __future__ import annotations
 
+import argparse
+import dataclasses
 import json
 import tempfile
 import time
@@ -43,7 +46,7 @@ from pathlib import Path
 
 from . import config as C
 
-PAPER_TERRAINS = ("flat", "slope", "rough", "stairs_up", "stairs_down", "stepping_stones")
+PAPER_TERRAINS = C.PAPER_TERRAINS  # the one definition lives in config.py
 PLANS = {
     "smoke": dict(variants=("ppo", "ecim"), terrains=("flat", "rough"), seeds=1, threads=1),
     "quick": dict(variants=C.VARIANTS, terrains=PAPER_TERRAINS, seeds=1, threads=2),
@@ -53,7 +56,7 @@ PLANS = {
 """Default plan of each budget: variants, terrains, number of seeds, and physics /
 torch threads (1 for smoke's 8 robots: more threads only cost there, and on a
 busy 2-core machine they made smoke iterations ten times slower)."""
-EXEC_KEYS = ("device", "nthread", "torch_threads")
+EXEC_KEYS = ("device", "nthread", "torch_threads", "code")
 """config.json keys that do not make a run another run."""
 
 
@@ -122,26 +125,39 @@ def refresh_status(run: PlannedRun) -> PlannedRun:
     return run
 
 
+PLAN_KEYS = ("variant", "terrain", "seed", "budget")
+"""Fields the plan itself sets (--variants, --terrains, --seeds, --quick/--paper/--smoke), not --set."""
+
+
 def make_plan(budget: str = "standard", variants=None, terrains=None, seeds: int | None = None, out=None,
-              device: str = "cpu", nthread: int | None = None, torch_threads: int | None = None) -> list[PlannedRun]:
-    """The runs of a plan, with their status read from OUT/runs."""
-    from .terrain import TERRAINS
+              device: str | None = None, nthread: int | None = None, torch_threads: int | None = None,
+              overrides=()) -> list[PlannedRun]:
+    """The runs of a plan, with their status read from OUT/runs. `overrides` are
+    config.apply_overrides' NAME=VALUE settings, applied to every run (`ecim.*`
+    to the ECIM variants only)."""
     if budget not in C.BUDGETS:
         raise ValueError(f"unknown budget {budget!r}; valid: {', '.join(C.BUDGETS)}")
     plan = PLANS[budget] if budget in PLANS else PLANS["standard"]
     variants = _names(variants, plan["variants"], C.VARIANTS, "variant")
-    terrains = _names(terrains, plan["terrains"], TERRAINS, "terrain")
+    terrains = _names(terrains, plan["terrains"], C.TERRAINS, "terrain")
     seeds = plan["seeds"] if seeds is None else int(seeds)
     nthread, torch_threads = nthread or plan["threads"], torch_threads or plan["threads"]
+    device = device or C.TrainConfig().device
     if seeds < 1:
         raise ValueError(f"--seeds must be at least 1, got {seeds}")
     out = Path(out) if out is not None else Path("results") / budget
+    overrides = list(overrides)
+    for o in overrides:
+        if o.partition("=")[0].strip() in PLAN_KEYS:
+            raise ValueError(f"--set {o}: the plan sets {', '.join(PLAN_KEYS)} (use --variants, --terrains, "
+                             "--seeds or the budget flags)")
     runs = []
     for v in variants:
         for t in terrains:
             for s in range(1, seeds + 1):
                 cfg = C.TrainConfig(variant=v, terrain=t, seed=s, budget=budget, device=device, nthread=nthread,
                                     torch_threads=torch_threads, ecim=C.variant_config(v))
+                cfg = C.validate(C.apply_overrides(cfg, overrides, ppo_skips_ecim=True))
                 runs.append(refresh_status(PlannedRun(cfg, out / "runs" / v / t / f"seed{s}")))
     return runs
 
@@ -177,9 +193,10 @@ def calibrate(plan: list[PlannedRun]) -> dict:
     ref = plan[0].cfg
     out = {}
     with tempfile.TemporaryDirectory(prefix="ecim_calibrate_") as tmp:
-        for v in ("ppo", "ecim"):
-            cfg = C.TrainConfig(variant=v, terrain=ref.terrain, seed=1, budget=ref.budget, device=ref.device,
-                                nthread=ref.nthread, torch_threads=ref.torch_threads, ecim=C.variant_config(v))
+        for v in ("ppo", "ecim"):  # the plan's settings (--set) kept, ECIM's from an ecim run if there is one
+            ecim = None if v == "ppo" else next((r.cfg.ecim for r in plan if r.cfg.variant == "ecim"),
+                                                C.variant_config(v))
+            cfg = dataclasses.replace(ref, variant=v, seed=1, ecim=ecim)
             t0 = time.perf_counter()
             tr = Trainer(cfg, Path(tmp) / v)
             t1 = time.perf_counter()
@@ -253,12 +270,15 @@ def run_plan(plan: list[PlannedRun], progress: bool = True, stop_after_runs: int
 
 
 def reproduce(budget: str = "standard", variants=None, terrains=None, seeds: int | None = None, out=None,
-              device: str = "cpu", calibration: bool = True, progress: bool = True, stop_after_runs: int | None = None,
-              stop_after_iterations: int | None = None, nthread: int | None = None, torch_threads: int | None = None,
-              echo=print) -> Path | None:
+              device: str | None = None, calibration: bool = True, progress: bool = True,
+              stop_after_runs: int | None = None, stop_after_iterations: int | None = None,
+              nthread: int | None = None, torch_threads: int | None = None, echo=print,
+              overrides=()) -> Path | None:
     """Plan, calibrate, train and report; the path of report.md (None if stopped early)."""
     from .report import build_report
-    plan = make_plan(budget, variants, terrains, seeds, out, device, nthread, torch_threads)
+    plan = make_plan(budget, variants, terrains, seeds, out, device, nthread, torch_threads, overrides)
+    if overrides:
+        echo(f"settings (--set): {' '.join(overrides)}")
     echo(describe(plan))
     if calibration and any(r.status != "finished" for r in plan):
         echo("calibrating: 2 iterations of ppo and ecim and one evaluation at this size ...")
@@ -285,15 +305,33 @@ def add_arguments(p) -> None:
                    f"{PLANS['paper']['seeds']} with --paper)")
     p.add_argument("--terrains", default=None, help="comma-separated (default: the paper's six)")
     p.add_argument("--variants", default=None, help=f"comma-separated (default: all of {', '.join(C.VARIANTS)})")
-    p.add_argument("--device", default="cpu", help="torch device")
+    p.add_argument("--device", default=None, help=f"torch device (default: {C.TrainConfig().device})")
     p.add_argument("--out", type=Path, default=None, help="default: results/<budget>")
     p.add_argument("--no-calibrate", action="store_true", help="skip the wall-time estimate")
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--nthread", type=int, default=None, help="physics threads (default: 1 for smoke, else 2)")
     p.add_argument("--torch-threads", type=int, default=None, help="torch threads (default: as --nthread)")
+    p.add_argument("--set", dest="set", action="append", default=[], metavar="NAME=VALUE",
+                   help="set a configuration field of every run, e.g. env.push_robots=false (repeatable; ecim.* "
+                        "applies to the ECIM variants; --help-config lists the fields)")
+    p.add_argument("--help-config", action=_HelpConfig, help="list every configuration field and exit")
 
 
-def main_args(args) -> int:
+class _HelpConfig(argparse.Action):
+    def __init__(self, option_strings, dest, **kw):
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kw)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(C.help_config())
+        parser.exit()
+
+
+def run(args) -> int:
+    """`python -m ecim_ref reproduce`: 0 when the plan is complete and reported, 1 if stopped early."""
     md = reproduce(args.budget, args.variants, args.terrains, args.seeds, args.out, args.device,
-                   not args.no_calibrate, not args.no_progress, nthread=args.nthread, torch_threads=args.torch_threads)
+                   not args.no_calibrate, not args.no_progress, nthread=args.nthread, torch_threads=args.torch_threads,
+                   overrides=args.set)
     return 0 if md is not None else 1
+
+
+main_args = run  # the name of earlier versions

@@ -2,101 +2,205 @@
 
 Paper section: Sec. 3.4: "All hyperparameters {beta_max, tau, eta, lambda}
 were optimized via grid search". The paper publishes neither the grid nor the
-winners; this command runs the full ECIM variant at every point of a grid the
-user gives and ranks the points.
+winners; this command trains at every point of a grid the user gives and
+ranks the points.
 
 What the paper leaves open and what we chose: the objective of the search.
-We rank by the final training return (the mean of `mean_return` over the last
-10 % of iterations, extrinsic reward only, as logged by train.py), which is the
-quantity Steps-to-R* thresholds; ties keep grid order. `eta` sets all three
-intrinsic weights (eta_icm, eta_rnd, eta_cnt scaled together, keeping their
-default ratios) and `lambda` both smoothness weights (lambda_T, lambda_S,
-likewise); sigma is the L_S perturbation. Each point is a resumable run, so an
-interrupted sweep continues where it stopped.
+We rank by the reward of the final fixed-row evaluation (the trainer's last
+evaluation row, eval.csv's `reward`: deterministic policy, the same rows,
+commands and seeds every time, at the last iteration), not by the training
+`mean_return`, which the terrain curriculum lowers for the faster learner;
+ties keep grid order. The table shows the evaluation's pitch, joint and base
+acceleration and torque RMS beside it, and the training return for reference.
+
+A grid axis is any configuration field by its dotted name
+(`--grid ecim.beta_max=0.01,0.02,0.04 --grid ppo.learning_rate=3e-4,1e-3`;
+values of a tuple field are separated by `|`: `ppo.actor_hidden=128,64|256,128`),
+or one of the short names: beta_max, tau, sigma (the ECIM fields), `eta` (all
+three intrinsic weights scaled together, keeping their ratios; the value is
+eta_icm's) and `lambda` (lambda_T and lambda_S likewise; the value is
+lambda_T's). The base configuration is variant ecim on rough at the quick
+budget, changed by the shorthands and `--set`. Each point is a resumable run
+(a folder holding another configuration is an error), so an interrupted
+sweep continues where it stopped.
 """
 
 from __future__ import annotations
 
-import copy
+import dataclasses
 import itertools
 import json
+import math
+import re
 from pathlib import Path
 
-import numpy as np
-
 from . import config as C
-from .train import METRICS, atomic_write_text, train, write_csv
 
-GRID_NAMES = ("beta_max", "tau", "eta", "lambda", "sigma")
+ALIASES = {"beta_max": "ecim.beta_max", "tau": "ecim.tau", "sigma": "ecim.sigma"}
+"""Short grid names of single fields."""
+SCALED = {"eta": ("ecim.eta_icm", "ecim.eta_rnd", "ecim.eta_cnt"), "lambda": ("ecim.lambda_T", "ecim.lambda_S")}
+"""Short grid names that scale several fields together; the value given is the first field's."""
 DEFAULT_GRID = {"beta_max": [0.01, 0.02, 0.04]}
+BASE = C.TrainConfig(variant="ecim", terrain="rough", budget="quick")
+"""The sweep's own defaults (the shorthands and --set change them)."""
+SHORTHANDS = ("variant", "terrain", "budget", "seed", "num_envs", "iterations", "nthread", "torch_threads", "device")
+EVAL_COLUMNS = ("reward", "pitch_rms", "joint_acc_rms_si", "acc_rms_si", "torque_rms_si")
+"""Columns of the final evaluation row reported per point; the first ranks."""
+EXEC_FIELDS = ("device", "nthread", "torch_threads")
+"""Fields that do not make a run another run (a sweep may resume on other threads)."""
+
+
+def _field(name: str) -> str:
+    """The dotted field of a grid name ('' for a SCALED name), or ValueError."""
+    if name in SCALED:
+        return ""
+    full = ALIASES.get(name, name)
+    if full not in C.field_names():
+        raise ValueError(f"bad --grid name {name!r}: use a configuration field (--help-config) or one of "
+                         f"{', '.join([*ALIASES, *SCALED])}")
+    return full
 
 
 def parse_grid(items: list[str]) -> dict:
-    """{"beta_max": [..], ...} from NAME=V1,V2 strings."""
+    """{name: [values]} from NAME=V1,V2 strings (NAME=V1|V2 for a tuple field),
+    each value parsed with its field's type."""
     grid = {}
     for it in items:
-        name, _, vals = it.partition("=")
-        if name not in GRID_NAMES or not vals:
-            raise ValueError(f"bad --grid {it!r}: use NAME=V1,V2 with NAME one of {', '.join(GRID_NAMES)}")
-        try:
-            grid[name] = [int(v) if name == "tau" else float(v) for v in vals.split(",")]
-        except ValueError:
-            raise ValueError(f"bad --grid {it!r}: values must be numbers")
+        name, sep, vals = it.partition("=")
+        name = name.strip()
+        if not sep or not name or not vals.strip():
+            raise ValueError(f"bad --grid {it!r}: use NAME=V1,V2,... (e.g. ecim.beta_max=0.01,0.02)")
+        full = _field(name)
+        tp = C.field_type(full) if full else float
+        sep = "|" if getattr(tp, "__origin__", None) is tuple else ","
+        grid[name] = [C.parse_value(full or name, v, tp) for v in vals.split(sep)]
     return grid or dict(DEFAULT_GRID)
 
 
-def apply_point(base: C.ECIMConfig, point: dict) -> C.ECIMConfig:
-    """The ECIM configuration of one grid point."""
-    cfg = copy.deepcopy(base)
-    if "beta_max" in point:
-        cfg.beta_max = point["beta_max"]
-    if "tau" in point:
-        cfg.tau = point["tau"]
-    if "sigma" in point:
-        cfg.sigma = point["sigma"]
-    if "eta" in point:  # scale the three intrinsic weights together
-        f = point["eta"] / base.eta_icm
-        cfg.eta_icm, cfg.eta_rnd, cfg.eta_cnt = base.eta_icm * f, base.eta_rnd * f, base.eta_cnt * f
-    if "lambda" in point:  # scale both smoothness weights together
-        f = point["lambda"] / base.lambda_T
-        cfg.lambda_T, cfg.lambda_S = base.lambda_T * f, base.lambda_S * f
-    return cfg
+def point_overrides(base: C.TrainConfig, point: dict) -> list[str]:
+    """The NAME=VALUE overrides of one grid point, relative to the base configuration."""
+    out = []
+    for name, v in point.items():
+        if name in SCALED:
+            ecim = base.ecim or C.variant_config(base.variant)
+            if ecim is None:
+                raise ValueError(f"--grid {name}: variant 'ppo' has no ECIM weights")
+            fields = [f.split(".")[1] for f in SCALED[name]]
+            ref = getattr(ecim, fields[0])
+            if ref == 0:
+                raise ValueError(f"--grid {name}: cannot scale from {SCALED[name][0]} = 0")
+            out += [f"ecim.{f}={getattr(ecim, f) * v / ref!r}" for f in fields]
+        else:
+            out.append(f"{_field(name)}={C.format_value(v)}")
+    return out
 
 
-def final_return(metrics_csv: Path) -> float:
-    """Mean of mean_return over the last 10 % of iterations (NaN if none logged)."""
-    import csv
-    with open(metrics_csv) as f:
-        vals = [float(r["mean_return"]) if r.get("mean_return") else np.nan for r in csv.DictReader(f)]
-    tail = np.array(vals[-max(1, len(vals) // 10):])
-    return float(np.nanmean(tail)) if np.isfinite(tail).any() else float("nan")
+def point_config(base: C.TrainConfig, point: dict) -> C.TrainConfig:
+    """The validated TrainConfig of one grid point (its ECIM configuration filled in)."""
+    cfg = C.apply_overrides(base, point_overrides(base, point))
+    if cfg.ecim is None and cfg.variant != "ppo":
+        cfg.ecim = C.variant_config(cfg.variant)
+    return C.validate(cfg)
+
+
+def point_key(point: dict) -> str:
+    """The run folder name of a point, e.g. beta_max0.02_lambda_T0.01."""
+    shorts = [n.split(".")[-1] for n in point]
+    names = shorts if len(set(shorts)) == len(shorts) else list(point)
+    return "_".join(n + re.sub(r"[^\w.+-]", "-", C.format_value(v)) for n, v in zip(names, point.values()))
+
+
+def final_evaluation(run_dir: Path) -> dict:
+    """EVAL_COLUMNS of the run's last evaluation row (NaN where missing)."""
+    from .files import read_csv
+    path = Path(run_dir) / "eval.csv"
+    rows = read_csv(path) if path.is_file() else []
+    last = rows[-1] if rows else {}
+
+    def num(s):
+        try:
+            return float(s)
+        except (TypeError, ValueError):
+            return float("nan")
+    return {k: num(last.get(k)) for k in EVAL_COLUMNS}
+
+
+def final_training_return(run_dir: Path) -> float:
+    """Mean of metrics.csv's mean_return over the last 10 % of iterations (for reference only)."""
+    from .files import read_csv
+    vals = [float(r["mean_return"]) for r in read_csv(Path(run_dir) / "metrics.csv") if r.get("mean_return")]
+    tail = [v for v in vals[-max(1, len(vals) // 10):] if math.isfinite(v)]
+    return sum(tail) / len(tail) if tail else float("nan")
+
+
+def rank(rows: list[dict]) -> list[dict]:
+    """Rows sorted by their final evaluation `reward`, best first (NaN last, ties in
+    grid order), each with its `rank`."""
+    order = sorted(range(len(rows)), key=lambda j: (-rows[j]["reward"] if math.isfinite(rows[j]["reward"])
+                                                    else math.inf, j))
+    return [{"rank": r + 1, **rows[j]} for r, j in enumerate(order)]
+
+
+def _check_folder(cfg: C.TrainConfig, run_dir: Path) -> None:
+    """ValueError if run_dir holds a run of another configuration."""
+    if not (run_dir / "config.json").is_file():
+        return
+    found = C.load_config(run_dir)
+    same = {f: getattr(cfg, f) for f in EXEC_FIELDS}
+    if dataclasses.replace(found, **same) != cfg:
+        raise ValueError(f"{run_dir} holds a run with another configuration; use another --out or remove it")
 
 
 def run_sweep(args) -> list[dict]:
     grid = parse_grid(args.grid)
     names = list(grid)
     points = [dict(zip(names, vals)) for vals in itertools.product(*(grid[n] for n in names))]
+    base = C.config_from_args(args, SHORTHANDS, BASE)
+    cfgs = [point_config(base, p) for p in points]  # every point checked before any training
     out = Path(args.out)
+    for p, cfg in zip(points, cfgs):
+        _check_folder(cfg, out / "runs" / point_key(p))
+    from .evaluate import make_evaluator
+    from .files import atomic_write_text, write_csv
+    from .train import train
     rows = []
-    for i, point in enumerate(points):
-        key = "_".join(f"{k}{v:g}" for k, v in point.items())
-        cfg = C.TrainConfig(variant="ecim", terrain=args.terrain, budget=args.budget, seed=args.seed,
-                            num_envs=args.num_envs, iterations=args.iterations, nthread=args.nthread,
-                            torch_threads=args.torch_threads,
-                            ecim=apply_point(C.ECIMConfig(), point))
-        cfg.resolved_budget()
+    for i, (point, cfg) in enumerate(zip(points, cfgs)):
+        key = point_key(point)
+        run_dir = out / "runs" / key
         print(f"[{i + 1}/{len(points)}] {key}")
-        train(cfg, out / "runs" / key, resume=True, progress=True)
-        rows.append({"point": key, **point, "final_return": final_return(out / "runs" / key / METRICS)})
-    order = sorted(range(len(rows)), key=lambda j: (-np.nan_to_num(rows[j]["final_return"], nan=-np.inf), j))
-    ranked = [{"rank": r + 1, **rows[j]} for r, j in enumerate(order)]
-    write_csv(out / "sweep.csv", ranked)
-    lines = [f"# ECIM grid search on `{args.terrain}` (budget `{args.budget}`, seed {args.seed})", "",
-             "Ranked by the final training return (mean of the last 10 % of iterations).", "",
-             "| rank | " + " | ".join(names) + " | final return |", "|---" * (len(names) + 2) + "|"]
+        train(cfg, run_dir, resume=True, progress=not args.no_progress, evaluator=make_evaluator(run_dir))
+        rows.append({"point": key, **point, **final_evaluation(run_dir),
+                     "train_return": final_training_return(run_dir)})
+    ranked = rank(rows)
+    write_csv(out / "sweep.csv", [{k: C.format_value(v) if isinstance(v, tuple) else v for k, v in r.items()}
+                                  for r in ranked])
+    cols = ("eval reward", "pitch RMS (rad)", "joint acc RMS (rad/s^2)", "acc RMS (m/s^2)", "torque RMS (N m)",
+            "train return")
+    lines = [f"# Grid search: {base.variant} on `{base.terrain}` (budget `{base.budget}`, seed {base.seed})", "",
+             "Ranked by the reward of the final fixed-row evaluation (eval.csv's last row); the training "
+             "return (last 10 % of iterations) for reference.", "",
+             "| rank | " + " | ".join([*names, *cols]) + " |", "|---" * (len(names) + len(cols) + 1) + "|"]
     for r in ranked:
-        lines.append(f"| {r['rank']} | " + " | ".join(f"{r[n]:g}" for n in names) + f" | {r['final_return']:.4f} |")
+        vals = [C.format_value(r[n]) for n in names]
+        vals += [f"{r[k]:.4f}" if k == "reward" else f"{r[k]:.3g}"
+                 for k in (*EVAL_COLUMNS, "train_return")]
+        lines.append(f"| {r['rank']} | " + " | ".join(vals) + " |")
     atomic_write_text(out / "sweep.md", "\n".join(lines) + "\n")
     atomic_write_text(out / "sweep.json", json.dumps(ranked, indent=2) + "\n")
     print(f"ranked table: {out / 'sweep.md'}")
     return ranked
+
+
+def add_arguments(p) -> None:
+    """The options of `python -m ecim_ref sweep`."""
+    C.add_cli_arguments(p, SHORTHANDS, BASE)
+    p.add_argument("--grid", action="append", default=[], metavar="NAME=V1,V2",
+                   help="a grid axis: a configuration field (ecim.beta_max=0.01,0.02; V1|V2 for a tuple field) or "
+                        f"one of {', '.join([*ALIASES, *SCALED])}; repeatable (default: beta_max=0.01,0.02,0.04)")
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--no-progress", action="store_true")
+
+
+def run(args) -> int:
+    run_sweep(args)
+    return 0
