@@ -47,6 +47,8 @@ class Train:
         p.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
         p.add_argument("--no-eval", action="store_true", help="skip the periodic evaluations")
         p.add_argument("--no-progress", action="store_true")
+        p.add_argument("--video-every", type=int, default=0, metavar="K",
+                       help="also write a 4 s clip to OUT/videos/ at the evaluation at or after every K iterations")
 
     @staticmethod
     def run(args) -> int:
@@ -55,6 +57,9 @@ class Train:
         from .evaluate import make_evaluator
         from .train import train
         ev = None if args.no_eval else make_evaluator(args.out)
+        if args.video_every:
+            from .video import video_evaluator
+            ev = video_evaluator(ev, args.video_every)
         tr = train(cfg, args.out, resume=args.resume, progress=not args.no_progress, evaluator=ev)
         print(f"done: {tr.iteration} iterations, {tr.env_steps} env steps -> {args.out}")
         return 0
