@@ -177,7 +177,7 @@ class Analysis:
     cells: dict  # (variant, terrain, key) -> dict (see `_cell`)
     variants: list
     terrains: list
-    _cache: dict = field(default_factory=dict, repr=False)
+    cache: dict = field(default_factory=dict, repr=False)
 
     def mean(self, v, t, key) -> float:
         c = self.cells.get((v, t, key))
@@ -292,8 +292,8 @@ def compare(a: Analysis, variants, terrains, key: str, stat=stat_diff, min_terra
     """stat over the terrains where every variant (and every one in `need`)
     has data, paired by seed: estimate, 95 % interval, bound, seeds and terrains."""
     name = f"{stat.__name__}/{key}/{','.join(variants)}/{','.join(terrains)}/{','.join(need)}"
-    if name in a._cache:
-        return a._cache[name]
+    if name in a.cache:
+        return a.cache[name]
     groups, cens, used, n_pairs = [], [False] * len(variants), [], []
     for t in terrains:
         if any(not a.values(v, t, key) for v in need):
@@ -310,7 +310,7 @@ def compare(a: Analysis, variants, terrains, key: str, stat=stat_diff, min_terra
         est, lo, hi, n_min = S.bootstrap(groups, stat, name, a.n_boot)
         res = dict(estimate=est, lo=lo, hi=hi, bound=S.bound(cens, SIGNS[stat]), n_min=n_min, terrains=used,
                    n_pairs=n_pairs)
-    a._cache[name] = res
+    a.cache[name] = res
     return res
 
 

@@ -67,7 +67,7 @@ def bench_train(variants, terrain: str, budget: str, iterations: int, nthread: i
             t = []
             for _ in range(iterations):
                 tr.iterate()
-                t.append(tr._timing[-1])
+                t.append(tr.timing[-1])
         rows.append(dict(variant=v, num_envs=tr.budget.num_envs, num_steps=tr.budget.num_steps,
                          collect_s=float(np.mean([x["collect_s"] for x in t])),
                          learn_s=float(np.mean([x["learn_s"] for x in t]))))

@@ -107,9 +107,9 @@ class Trainer:
         self.env_steps = 0
         self.obs = self.env.reset()
         self.eval_seed = s["eval"]
-        self._rows: list[dict] = []
-        self._timing: list[dict] = []
-        self._evals: list[dict] = []
+        self.rows: list[dict] = []
+        self.timing: list[dict] = []
+        self.evals: list[dict] = []
 
     # ------------------------------------------------------------------ one iteration
     def collect(self) -> dict:
@@ -171,8 +171,8 @@ class Trainer:
         self.iteration += 1
         row = {"iteration": self.iteration, "env_steps": self.env_steps, **row}
         n = self.budget.num_envs * self.budget.num_steps
-        self._rows.append(row)
-        self._timing.append(dict(iteration=self.iteration, collect_s=t1 - t0, learn_s=t2 - t1,
+        self.rows.append(row)
+        self.timing.append(dict(iteration=self.iteration, collect_s=t1 - t0, learn_s=t2 - t1,
                                  collect_steps_per_s=n / (t1 - t0), total_steps_per_s=n / (t2 - t0)))
         return row
 
@@ -182,7 +182,7 @@ class Trainer:
                     ac=self.ac.state_dict(), optimizer=self.optimizer.state_dict(),
                     gen_act=self.gen_act.get_state(), gen_mb=self.gen_mb.get_state(),
                     objective=self.objective.state_dict(), env=self.env.state_dict(),
-                    obs=self.obs.cpu(), rows=list(self._rows), timing=list(self._timing), evals=list(self._evals),
+                    obs=self.obs.cpu(), rows=list(self.rows), timing=list(self.timing), evals=list(self.evals),
                     config=C.to_dict(self.cfg))
 
     def load_state_dict(self, sd: dict) -> None:
@@ -196,17 +196,17 @@ class Trainer:
         self.objective.load_state_dict(sd["objective"])
         self.env.load_state_dict(sd["env"])
         self.obs = sd["obs"].to(self.device)
-        self._rows, self._timing, self._evals = list(sd["rows"]), list(sd["timing"]), list(sd["evals"])
+        self.rows, self.timing, self.evals = list(sd["rows"]), list(sd["timing"]), list(sd["evals"])
 
     def save(self) -> None:
         self.out.mkdir(parents=True, exist_ok=True)
         buf = io.BytesIO()
         torch.save(self.state_dict(), buf)
         atomic_write_bytes(self.out / CHECKPOINT, buf.getvalue())
-        write_csv(self.out / METRICS, self._rows)
-        write_csv(self.out / TIMING, self._timing)
-        if self._evals:
-            write_csv(self.out / EVAL, self._evals)
+        write_csv(self.out / METRICS, self.rows)
+        write_csv(self.out / TIMING, self.timing)
+        if self.evals:
+            write_csv(self.out / EVAL, self.evals)
 
     def write_config(self) -> None:
         self.out.mkdir(parents=True, exist_ok=True)
@@ -242,7 +242,9 @@ def train(cfg: C.TrainConfig, out_dir: Path, resume: bool = False, progress: boo
         bar.set_postfix(ret=f"{row.get('mean_return', float('nan')):.2f}", lvl=f"{row['terrain_level']:.1f}",
                         std=f"{row['action_std']:.2f}")
         if evaluator is not None and (it % b.eval_every == 0 or it == b.iterations):
-            trainer._evals.append(evaluator(trainer))
+            t0 = time.perf_counter()
+            trainer.evals.append(evaluator(trainer))
+            trainer.timing[-1]["eval_s"] = time.perf_counter() - t0  # wall clock stays out of eval.csv
         if it % b.checkpoint_every == 0 or it == b.iterations:
             trainer.save()
         if on_iteration is not None:
