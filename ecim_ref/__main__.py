@@ -169,8 +169,8 @@ class Report:
         r.add_argument("results", type=Path, help="a folder holding runs/<variant>/<terrain>/seed<k>/")
         r.add_argument("--out", type=Path, help="default: RESULTS/report")
         r.add_argument("--r-star-fraction", type=float, default=0.9, help="R* = this x the best final return")
-        r.add_argument("--final-fraction", type=float, default=0.1, help="final return = mean over this last share")
-        r.add_argument("--window", type=int, default=0, help="K of eq. (22); 0: iterations // 20")
+        r.add_argument("--final-fraction", type=float, default=0.1, help="final value = mean of the evaluations in this last share of iterations")
+        r.add_argument("--window", type=int, default=0, help="K of eq. (22), in evaluations; 0: 1")
 
     @staticmethod
     def run(args) -> int:

@@ -4,10 +4,22 @@ Paper section: Sec. 4.1 ("performance is evaluated every 50 iterations") and
 Sec. 4.2 (the metrics, computed by metrics.py from the arrays collected here).
 
 Each evaluation runs the deterministic policy (the mean action) in a fresh
-environment of `E` robots with fixed seeds and fixed commands, for a fixed
-number of seconds, with no curriculum: robot e starts on row
-floor(e * num_rows / E) of the terrain, so the E episodes span the
-difficulties. A robot that falls is counted and reset, and its episode goes on.
+environment of `E` robots, with fixed commands (`DEFAULT_COMMANDS`, cycled),
+for a fixed number of seconds, in clean conditions: no curriculum, no
+observation noise, no pushes, no friction, mass or reset randomisation
+(`config.EVAL_OFF`). Robot e starts on row floor(e * num_rows / E) of the
+terrain, so the E episodes span the difficulties, and the terrain is built
+from one fixed seed (`EVAL_SEED`) for every run, variant and seed: every
+evaluation of every run walks the same tiles with the same commands. A robot
+that falls is counted and reset (its fixed command is in its very first
+observation after the reset), and its episode goes on.
+
+Torques, joint accelerations and base accelerations are recorded at every
+physics substep (the environment steps one substep at a time here), so that
+eq. (20) differences joint velocity at the simulation step, 0.005 s, as the
+paper says, and eqs. (24)-(25) see every substep; training keeps stepping
+`decimation` substeps per call. The cost is the Python overhead of four
+calls instead of one per policy step (PAPER_NOTES.md, "Evaluation").
 """
 
 from __future__ import annotations
@@ -17,9 +29,12 @@ import dataclasses
 import numpy as np
 import torch
 
+from . import config as C
 from . import metrics
 from .config import EVAL_OFF, EnvConfig
-from .env import AnymalEnv
+from .env import NUM_ACTIONS, NUM_OBS, AnymalEnv
+from .ppo import ActorCritic
+from .train import load_checkpoint
 
 DEFAULT_COMMANDS = ((1.0, 0.0, 0.0), (0.5, 0.0, 0.0), (0.0, 0.0, 1.0), (-0.5, 0.0, 0.0),
                     (0.0, 0.5, 0.0), (0.7, 0.0, -0.5), (0.3, -0.3, 0.0), (0.0, 0.0, -1.0))
@@ -120,14 +135,11 @@ def make_evaluator(out_dir=None):
 
 
 def load_policy(path):
-    """(actor_critic in eval mode, the run's config dict) of a checkpoint or slim policy.pt."""
-    from .config import PPOConfig
-    from .env import NUM_ACTIONS, NUM_OBS
-    from .ppo import ActorCritic
-    from .train import load_checkpoint
+    """(actor_critic in eval mode, the run's config dict) of a checkpoint or slim policy.pt;
+    the dict loads into the dataclasses with `config.from_dict`."""
     ck = load_checkpoint(path)
     cfg = ck["config"]
-    p = PPOConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in cfg["ppo"].items()})
+    p = C.from_dict(cfg).ppo
     ac = ActorCritic(NUM_OBS, NUM_ACTIONS, p.actor_hidden, p.critic_hidden, p.init_std)
     ac.load_state_dict(ck["ac"])
     ac.eval()
@@ -137,7 +149,7 @@ def load_policy(path):
 def evaluate_checkpoint(path, terrain, commands, seconds, robots=1, seed=0, nthread=2) -> list[dict]:
     """Distance, velocity error and falls of a checkpoint's policy, per command."""
     ac, cfg = load_policy(path)
-    env_cfg = _env_cfg(cfg["env"])
+    env_cfg = C.from_dict(cfg).env
     terrain = terrain or cfg["terrain"]
     cmds = [list(c) for c in commands for _ in range(robots)]
     r = rollout(ac.act_inference, terrain, cmds, seconds, seed, nthread, "cpu", env_cfg)
@@ -148,16 +160,3 @@ def evaluate_checkpoint(path, terrain, commands, seconds, robots=1, seed=0, nthr
                         distance=float(r["distance"][sl].mean()), vel_error=float(r["vel_error"][sl].mean()),
                         yaw_error=float(r["yaw_error"][sl].mean()), falls=int(r["falls"][sl].sum())))
     return out
-
-
-def _env_cfg(d: dict) -> EnvConfig:
-    """An EnvConfig from its saved dict (tuples and the nested reward scales restored)."""
-    from .config import RewardScales
-    d = dict(d)
-    d["rewards"] = RewardScales(**d["rewards"])
-    d["command_ranges"] = tuple(tuple(r) for r in d["command_ranges"])
-    d["friction_range"] = tuple(d["friction_range"])
-    if "randomize" in d:  # configs written before the randomisation flags were split
-        d["randomize_reset"] = d.pop("randomize")
-    known = {f.name for f in dataclasses.fields(EnvConfig)}
-    return EnvConfig(**{k: v for k, v in d.items() if k in known})

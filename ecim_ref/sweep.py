@@ -6,9 +6,10 @@ winners; this command trains at every point of a grid the user gives and
 ranks the points.
 
 What the paper leaves open and what we chose: the objective of the search.
-We rank by the reward of the final fixed-row evaluation (the trainer's last
-evaluation row, eval.csv's `reward`: deterministic policy, the same rows,
-commands and seeds every time, at the last iteration), not by the training
+We rank by the final return of the fixed-row evaluations (`analysis.final_return`,
+the report's rule: the mean eval.csv `reward` over the final window of
+iterations; deterministic policy, the same rows, commands and seeds every
+time), not by the training
 `mean_return`, which the terrain curriculum lowers for the faster learner;
 ties keep grid order. The table shows the evaluation's pitch, joint and base
 acceleration and torque RMS beside it, and the training return for reference.
@@ -35,6 +36,8 @@ import re
 from pathlib import Path
 
 from . import config as C
+from .analysis import final_training_value, final_value
+from .report_runs import load_run
 
 ALIASES = {"beta_max": "ecim.beta_max", "tau": "ecim.tau", "sigma": "ecim.sigma"}
 """Short grid names of single fields."""
@@ -111,26 +114,15 @@ def point_key(point: dict) -> str:
 
 
 def final_evaluation(run_dir: Path) -> dict:
-    """EVAL_COLUMNS of the run's last evaluation row (NaN where missing)."""
-    from .files import read_csv
-    path = Path(run_dir) / "eval.csv"
-    rows = read_csv(path) if path.is_file() else []
-    last = rows[-1] if rows else {}
-
-    def num(s):
-        try:
-            return float(s)
-        except (TypeError, ValueError):
-            return float("nan")
-    return {k: num(last.get(k)) for k in EVAL_COLUMNS}
+    """EVAL_COLUMNS of the run over its final window (`analysis.final_value`, the
+    report's one final-value rule: the reward column is `analysis.final_return`)."""
+    run = load_run(Path(run_dir))
+    return {k: final_value(run, k) for k in EVAL_COLUMNS}
 
 
 def final_training_return(run_dir: Path) -> float:
-    """Mean of metrics.csv's mean_return over the last 10 % of iterations (for reference only)."""
-    from .files import read_csv
-    vals = [float(r["mean_return"]) for r in read_csv(Path(run_dir) / "metrics.csv") if r.get("mean_return")]
-    tail = [v for v in vals[-max(1, len(vals) // 10):] if math.isfinite(v)]
-    return sum(tail) / len(tail) if tail else float("nan")
+    """Mean of metrics.csv's mean_return over the final window (for reference only)."""
+    return final_training_value(load_run(Path(run_dir)), "mean_return")
 
 
 def rank(rows: list[dict]) -> list[dict]:

@@ -1,8 +1,6 @@
 """Tests for ecim_ref/entropy.py (AECPOM, Sec. 3.1, eqs (5)-(7))."""
 
-import ast
 import io
-import subprocess
 import sys
 from pathlib import Path
 

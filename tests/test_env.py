@@ -11,6 +11,8 @@ from ecim_ref.config import EVAL_OFF, EnvConfig
 from ecim_ref.env import DEFAULT_JOINT_ANGLES, MODEL_PATH, NUM_ACTIONS, NUM_OBS, NUM_PROPRIO, AnymalEnv
 from ecim_ref.task import OBS_SLICES, roll_pitch_yaw
 
+pytestmark = pytest.mark.mujoco
+
 torch.set_num_threads(1)
 
 
@@ -22,7 +24,7 @@ def test_model_compiles_with_the_table_masses_and_actuators():
     assert 44.5 < m.body_mass.sum() < 46.0
     assert m.nu == 12 and m.nq == 19
     names = [m.actuator(i).name for i in range(m.nu)]
-    assert names == [f"{l}_{j}" for l in ("LF", "RF", "LH", "RH") for j in ("HAA", "HFE", "KFE")]
+    assert names == [f"{leg}_{j}" for leg in ("LF", "RF", "LH", "RH") for j in ("HAA", "HFE", "KFE")]
     assert np.allclose(m.actuator_gainprm[:, 0], 80.0) and np.allclose(m.actuator_biasprm[:, 2], -2.0)
     assert np.allclose(m.actuator_forcerange, [[-80.0, 80.0]] * 12)
 
@@ -258,7 +260,7 @@ def test_reset_randomisation_varies_the_spawn_only_when_on():
 
 def test_friction_and_mass_are_drawn_once_per_robot_with_their_own_flags():
     env = _env(6, randomize_base_mass=False)
-    feet = [env.model.geom(f"{l}_FOOT").id for l in ("LF", "RF", "LH", "RH")]
+    feet = [env.model.geom(f"{leg}_FOOT").id for leg in ("LF", "RF", "LH", "RH")]
     mu = env.engine.batch.expanded("geom_friction")[:, feet, 0]
     # the foot-ground contact acts with the mean of foot friction in [0.5, 1.25] and ground 1.0
     assert np.all((mu >= 0.75) & (mu <= 1.125)) and np.ptp(mu[:, 0]) > 0.01

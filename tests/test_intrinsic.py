@@ -1,8 +1,6 @@
 """Tests for ecim_ref/intrinsic.py (IMDEEM, Sec. 3.3-3.4, eqs (11)-(15))."""
 
-import ast
 import io
-import subprocess
 import sys
 from pathlib import Path
 

@@ -1,11 +1,9 @@
 """Tests for ecim_ref/metrics.py (Sec. 4.2, eqs. (17)-(26)) against
 hand-computed values and against the paper's own Tables 3-9."""
-import ast
 import importlib.util
 import math
 import pathlib
 import re
-import sys
 
 import numpy as np
 import pytest

@@ -3,8 +3,6 @@
 import importlib.util
 import math
 import pathlib
-import subprocess
-import sys
 
 import pytest
 import torch

@@ -1,7 +1,5 @@
 """Tests for ecim_ref/smooth.py (MCRF, Sec. 3.2, eqs (8)-(10))."""
 
-import ast
-import subprocess
 import sys
 from pathlib import Path
 

@@ -12,6 +12,8 @@ from ecim_ref import config as C
 from ecim_ref.evaluate import make_evaluator
 from ecim_ref.train import CHECKPOINT, METRICS, CheckpointError, load_checkpoint, train
 
+pytestmark = pytest.mark.mujoco
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -114,7 +116,7 @@ def test_cli_train_then_evaluate(tmp_path):
         assert (out / f).is_file()
     r = _cli("evaluate", str(out / CHECKPOINT), "--command", "1.0,0,0", "--command", "0,0,1", "--seconds", "0.5")
     assert r.returncode == 0, r.stderr
-    lines = [l for l in r.stdout.splitlines() if l.startswith("command")]
+    lines = [x for x in r.stdout.splitlines() if x.startswith("command")]
     assert len(lines) == 2 and "distance" in lines[0] and "falls" in lines[0]
     r = _cli("plot", str(out), "--out", str(tmp_path / "curve.png"))
     assert r.returncode == 0, r.stderr
