@@ -104,11 +104,7 @@ def _set_level(env, level: int) -> None:
     rows = env.terrain.origins.shape[0]
     if not 0 <= level < rows:
         raise ValueError(f"--level must be in [0, {rows - 1}] for terrain {env.terrain.name!r}, got {level}")
-    if hasattr(env, "set_levels"):
-        env.set_levels([level] * env.num_envs)
-    else:  # the numpy environment before the torch rewrite
-        env.levels[:] = level
-        env.origins[:] = env.terrain.origins[env.levels, env.cols]
+    env.set_levels([level] * env.num_envs)
 
 
 def _gl_failure(e: BaseException) -> bool:

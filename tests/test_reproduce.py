@@ -151,7 +151,7 @@ def test_train_calls_on_iteration_after_evaluation_and_checkpoint(tmp_path):
     def hook(tr, row):
         logged = len((tmp_path / "metrics.csv").read_text().splitlines()) - 1 if tr.iteration % b.checkpoint_every == 0 \
             else None
-        calls.append((tr.iteration, row["iteration"], len(tr._evals), logged))
+        calls.append((tr.iteration, row["iteration"], len(tr.evals), logged))
     tr = train(cfg, tmp_path, progress=False, evaluator=lambda tr: {"iteration": tr.iteration}, on_iteration=hook)
     evals = [sum(1 for j in range(1, i + 1) if j % b.eval_every == 0 or j == b.iterations)
              for i in range(1, b.iterations + 1)]
