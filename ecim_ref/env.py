@@ -286,7 +286,8 @@ class AnymalEnv:
         if cfg.heading_command and self.fixed_commands is None:
             self.commands[:, 2] = (0.5 * wrap_angle(self.commands[:, 3] - st.extra["yaw"])).clamp(-1.0, 1.0)
         next_obs = self._observe(st)
-        next_obs[unstable] = 0.0
+        if unstable.any():
+            next_obs[unstable] = 0.0
         ids = dones.nonzero()[:, 0]
         obs = next_obs
         if ids.numel():
@@ -340,7 +341,10 @@ class AnymalEnv:
         """Terrain heights under the scan grid around each robot, [N, 187] (MuJoCo's surface),
         in float32 (the scan is the largest array of a step; float32 halves its cost)."""
         f32 = torch.float32
-        x, y = task.scan_points(st.extra["pos"].to(f32), st.extra["yaw"].to(f32), *self.scan_grid)
+        pos = st.extra["pos"]
+        if self.terrain.constant_height is not None:  # flat: no lookup needed
+            return torch.full((pos.shape[0], NUM_SCAN), self.terrain.constant_height, dtype=f32, device=pos.device)
+        x, y = task.scan_points(pos.to(f32), st.extra["yaw"].to(f32), *self.scan_grid)
         return self.terrain.height_at_torch(x, y)
 
     def _observe(self, st: task.State, ids: torch.Tensor | None = None) -> torch.Tensor:

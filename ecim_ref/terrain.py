@@ -179,30 +179,33 @@ class Terrain:
         return lo if lo == hi else None
 
     @functools.cached_property
-    def _cell_planes(self) -> np.ndarray:
-        """[cells, 5] per grid cell (i, j): h00 and the slopes (du, dv) of its two
-        triangles, (h10 - h00, h11 - h10) for u >= v and (h11 - h01, h01 - h00) else."""
+    def _triangle_planes(self) -> np.ndarray:
+        """[2 * cells, 3]: for triangle t of cell (i, j), row 2 (i (ny - 1) + j) + t holds
+        (h00, A, B) with h = h00 + A max(u, v) + B min(u, v) on it: t = 0 is the
+        triangle (00, 10, 11) where u >= v, t = 1 the triangle (00, 01, 11)."""
         h = self.heights.astype(np.float64)
         h00, h10, h01, h11 = h[:-1, :-1], h[1:, :-1], h[:-1, 1:], h[1:, 1:]
-        planes = np.stack([h00, h10 - h00, h11 - h10, h11 - h01, h01 - h00], axis=-1)
-        return planes.reshape(-1, 5)
+        lower = np.stack([h00, h10 - h00, h11 - h10], axis=-1)  # u >= v: h00 + (h10-h00) u + (h11-h10) v
+        upper = np.stack([h00, h01 - h00, h11 - h01], axis=-1)  # v > u:  h00 + (h01-h00) v + (h11-h01) u
+        return np.stack([lower, upper], axis=-2).reshape(-1, 3)
 
     @functools.cached_property
     def _torch_planes(self) -> dict:
-        """`_cell_planes` as torch tensors, one per (device, dtype) asked for."""
+        """`_triangle_planes` as torch tensors, one per (device, dtype) asked for."""
         return {}
 
     def height_at_torch(self, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
         """`height_at` in torch, on x's device and dtype (the height scan of env.py).
 
-        The same surface as `height_at`: each cell's two triangles, looked up
-        from a per-cell table of their planes (one gather instead of four).
+        The same surface as `height_at` (each cell split along its diagonal
+        into two planar triangles), looked up from a table of the triangles'
+        planes: one gather of the point's triangle instead of four corners.
         """
         if self.constant_height is not None:  # e.g. flat: every cell is the same plane
             return torch.full_like(x, self.constant_height)
         key = (x.device, x.dtype)
         if key not in self._torch_planes:
-            self._torch_planes[key] = torch.as_tensor(self._cell_planes, dtype=x.dtype, device=x.device)
+            self._torch_planes[key] = torch.as_tensor(self._triangle_planes, dtype=x.dtype, device=x.device)
         planes = self._torch_planes[key]
         nx, ny = self.heights.shape
         inv = 1.0 / self.horizontal_scale
@@ -211,10 +214,10 @@ class Terrain:
         i = gx.long().clamp_(max=nx - 2)  # floor: gx >= 0
         j = gy.long().clamp_(max=ny - 2)
         u, v = gx.sub_(i), gy.sub_(j)
-        p = planes[i.mul_(ny - 1).add_(j)]  # [..., 5] of cell (i, j)
-        lower = p[..., 1] * u + p[..., 2] * v  # triangle (00, 10, 11), u >= v
-        upper = p[..., 3] * u + p[..., 4] * v  # triangle (00, 01, 11), v > u
-        return torch.where(u >= v, lower, upper).add_(p[..., 0])
+        row = i.mul_(2 * (ny - 1)).add_(j, alpha=2).add_(u < v)  # 2 * cell + triangle
+        p = planes.index_select(0, row.reshape(-1)).view(*row.shape, 3)
+        h00, A, B = p.unbind(-1)
+        return torch.maximum(u, v).mul_(A).add_(torch.minimum(u, v).mul_(B)).add_(h00)
 
     def tile_of(self, x, y) -> tuple[np.ndarray, np.ndarray]:
         """(row, col) of the tile under world (x, y), clipped to the grid of tiles."""

@@ -258,3 +258,16 @@ def test_invalid_arguments():
     for kw in bad:
         with pytest.raises(ValueError):
             make_terrain("stairs_up", **kw)
+
+
+@pytest.mark.parametrize("name", TERRAINS)
+def test_height_at_torch_is_the_same_surface_as_height_at(name):
+    import torch
+    t = make_terrain(name, num_rows=4, num_cols=2, seed=2)
+    g = np.random.default_rng(1)
+    x, y = g.uniform(-7, 40, 20000), g.uniform(-7, 23, 20000)  # inside, on edges and outside the grid
+    ref = t.height_at(x, y)
+    got64 = t.height_at_torch(torch.tensor(x), torch.tensor(y)).numpy()
+    got32 = t.height_at_torch(torch.tensor(x, dtype=torch.float32), torch.tensor(y, dtype=torch.float32)).numpy()
+    assert np.abs(got64 - ref).max() < 1e-12
+    assert np.abs(got32 - ref).max() < 1e-4 * max(1.0, np.abs(ref).max())
