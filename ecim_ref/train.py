@@ -42,6 +42,7 @@ METRICS = "metrics.csv"
 TIMING = "timing.csv"
 CONFIG = "config.json"
 EVAL = "eval.csv"
+POLICY = "policy.pt"
 
 
 def code_version() -> dict:
@@ -208,6 +209,16 @@ class Trainer:
         if self.evals:
             write_csv(self.out / EVAL, self.evals)
 
+    def save_policy(self) -> None:
+        """OUT/policy.pt: the slim final policy (config, networks, position in the run;
+        no optimiser, simulation or log), small enough to commit; loads with
+        `evaluate.load_policy`."""
+        self.out.mkdir(parents=True, exist_ok=True)
+        buf = io.BytesIO()
+        torch.save(dict(iteration=self.iteration, env_steps=self.env_steps, ac=self.ac.state_dict(),
+                        config=C.to_dict(self.cfg)), buf)
+        atomic_write_bytes(self.out / POLICY, buf.getvalue())
+
     def write_config(self) -> None:
         self.out.mkdir(parents=True, exist_ok=True)
         d = C.to_dict(self.cfg)
@@ -247,6 +258,8 @@ def train(cfg: C.TrainConfig, out_dir: Path, resume: bool = False, progress: boo
             trainer.timing[-1]["eval_s"] = time.perf_counter() - t0  # wall clock stays out of eval.csv
         if it % b.checkpoint_every == 0 or it == b.iterations:
             trainer.save()
+        if it == b.iterations:
+            trainer.save_policy()
         if on_iteration is not None:
             on_iteration(trainer, row)
         if stop_after is not None and done_here >= stop_after:

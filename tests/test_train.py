@@ -123,3 +123,17 @@ def test_cli_train_then_evaluate(tmp_path):
     assert (tmp_path / "curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     r = _cli("plot", str(tmp_path / "nowhere"), "--out", str(tmp_path / "x.png"))
     assert r.returncode == 2 and "no metrics.csv" in r.stderr and not (tmp_path / "x.png").exists()
+
+
+def test_a_finished_run_writes_a_slim_policy_that_acts_as_its_checkpoint(tmp_path):
+    from ecim_ref.evaluate import load_policy
+    from ecim_ref.train import POLICY
+    out = tmp_path / "run"
+    train(_cfg(), out, progress=False)
+    slim, ck = load_checkpoint(out / POLICY), load_checkpoint(out / CHECKPOINT)
+    assert set(slim) == {"iteration", "env_steps", "ac", "config"} and slim["iteration"] == ck["iteration"]
+    assert (out / POLICY).stat().st_size < (out / CHECKPOINT).stat().st_size / 2
+    obs = torch.randn(5, 235, generator=torch.Generator().manual_seed(0))
+    a1 = load_policy(out / POLICY)[0].act_inference(obs)
+    a2 = load_policy(out / CHECKPOINT)[0].act_inference(obs)
+    assert torch.equal(a1, a2)
