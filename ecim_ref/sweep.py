@@ -120,9 +120,20 @@ def final_evaluation(run_dir: Path) -> dict:
     return {k: final_value(run, k) for k in EVAL_COLUMNS}
 
 
-def final_training_return(run_dir: Path) -> float:
-    """Mean of metrics.csv's mean_return over the final window (for reference only)."""
-    return final_training_value(load_run(Path(run_dir)), "mean_return")
+TRAINING_COLUMNS = {"action_std": "action std", "beta_t": "beta_t", "r_int_mean": "r_int per step",
+                    "mean_return": "train return"}
+"""metrics.csv columns reported per point (final window), with their table headings."""
+
+
+def final_training(run_dir: Path) -> dict:
+    """TRAINING_COLUMNS over the final window of metrics.csv (NaN where absent);
+    r_int_mean is the sum of the three bonuses' means."""
+    run = load_run(Path(run_dir))
+    out = {k: final_training_value(run, k) for k in TRAINING_COLUMNS if k != "r_int_mean"}
+    parts = [final_training_value(run, f"{k}_mean") for k in ("r_icm", "r_rnd", "r_cnt")]
+    parts = [p for p in parts if math.isfinite(p)]
+    out["r_int_mean"] = sum(parts) if parts else math.nan
+    return out
 
 
 def rank(rows: list[dict]) -> list[dict]:
@@ -161,21 +172,22 @@ def run_sweep(args) -> list[dict]:
         run_dir = out / "runs" / key
         print(f"[{i + 1}/{len(points)}] {key}")
         train(cfg, run_dir, resume=True, progress=not args.no_progress, evaluator=make_evaluator(run_dir))
-        rows.append({"point": key, **point, **final_evaluation(run_dir),
-                     "train_return": final_training_return(run_dir)})
+        rows.append({"point": key, **point, **final_evaluation(run_dir), **final_training(run_dir)})
     ranked = rank(rows)
     write_csv(out / "sweep.csv", [{k: C.format_value(v) if isinstance(v, tuple) else v for k, v in r.items()}
                                   for r in ranked])
     cols = ("eval reward", "pitch RMS (rad)", "joint acc RMS (rad/s^2)", "acc RMS (m/s^2)", "torque RMS (N m)",
-            "train return")
+            *TRAINING_COLUMNS.values())
     lines = [f"# Grid search: {base.variant} on `{base.terrain}` (budget `{base.budget}`, seed {base.seed})", "",
-             "Ranked by the reward of the final fixed-row evaluation (eval.csv's last row); the training "
-             "return (last 10 % of iterations) for reference.", "",
+             "Ranked by the final return of the fixed-row evaluations (`analysis.final_return`: the mean "
+             "evaluation reward over the last 10 % of iterations), with the evaluation's smoothness and torque "
+             "figures beside it; the training columns (same window) show how the run got there: the action std "
+             "the entropy term and the intrinsic rewards push, AECPOM's beta_t, the mean intrinsic reward per "
+             "step, and the training return for reference.", "",
              "| rank | " + " | ".join([*names, *cols]) + " |", "|---" * (len(names) + len(cols) + 1) + "|"]
     for r in ranked:
         vals = [C.format_value(r[n]) for n in names]
-        vals += [f"{r[k]:.4f}" if k == "reward" else f"{r[k]:.3g}"
-                 for k in (*EVAL_COLUMNS, "train_return")]
+        vals += [f"{r[k]:.4f}" if k == "reward" else f"{r[k]:.3g}" for k in (*EVAL_COLUMNS, *TRAINING_COLUMNS)]
         lines.append(f"| {r['rank']} | " + " | ".join(vals) + " |")
     atomic_write_text(out / "sweep.md", "\n".join(lines) + "\n")
     atomic_write_text(out / "sweep.json", json.dumps(ranked, indent=2) + "\n")
