@@ -236,7 +236,7 @@ class Budget:
 
 BUDGETS = {
     "smoke": Budget(num_envs=8, num_steps=8, iterations=3, eval_every=2, eval_episodes=2, eval_seconds=0.4, checkpoint_every=1),
-    "quick": Budget(num_envs=128, num_steps=24, iterations=12, eval_every=6, eval_episodes=4, eval_seconds=4.0, checkpoint_every=6),
+    "tiny": Budget(num_envs=128, num_steps=24, iterations=12, eval_every=6, eval_episodes=4, eval_seconds=4.0, checkpoint_every=6),
     "sweep": Budget(num_envs=1024, num_steps=24, iterations=200, eval_every=25, eval_episodes=8, eval_seconds=20.0, checkpoint_every=25),
     "standard": Budget(num_envs=1024, num_steps=24, iterations=1000, eval_every=50, eval_episodes=8, eval_seconds=20.0, checkpoint_every=50),
     "paper": Budget(num_envs=2048, num_steps=24, iterations=2000, eval_every=50, eval_episodes=16, eval_seconds=20.0, checkpoint_every=50),

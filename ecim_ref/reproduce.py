@@ -49,7 +49,7 @@ from . import config as C
 PAPER_TERRAINS = C.PAPER_TERRAINS  # the one definition lives in config.py
 PLANS = {
     "smoke": dict(variants=("ppo", "ecim"), terrains=("flat", "rough"), seeds=1, threads=1),
-    "quick": dict(variants=C.VARIANTS, terrains=PAPER_TERRAINS, seeds=1, threads=2),
+    "tiny": dict(variants=C.VARIANTS, terrains=PAPER_TERRAINS, seeds=1, threads=2),
     "standard": dict(variants=C.VARIANTS, terrains=PAPER_TERRAINS, seeds=1, threads=2),
     "paper": dict(variants=C.VARIANTS, terrains=PAPER_TERRAINS, seeds=3, threads=2),
 }
@@ -298,8 +298,9 @@ def reproduce(budget: str = "standard", variants=None, terrains=None, seeds: int
 def add_arguments(p) -> None:
     """The options of `python -m ecim_ref reproduce` (and reproduce.sh)."""
     g = p.add_mutually_exclusive_group()
-    for name in ("quick", "paper", "smoke"):
+    for name in ("tiny", "paper", "smoke"):
         g.add_argument(f"--{name}", dest="budget", action="store_const", const=name, help=f"budget {name}")
+    g.add_argument("--quick", dest="budget", action="store_const", const="tiny", help="for now: as --tiny")
     p.set_defaults(budget="standard")
     p.add_argument("--seeds", type=int, default=None, help=f"run seeds 1..N (default: {PLANS['standard']['seeds']}; "
                    f"{PLANS['paper']['seeds']} with --paper)")

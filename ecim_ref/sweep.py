@@ -20,7 +20,7 @@ values of a tuple field are separated by `|`: `ppo.actor_hidden=128,64|256,128`)
 or one of the short names: beta_max, tau, sigma (the ECIM fields), `eta` (all
 three intrinsic weights scaled together, keeping their ratios; the value is
 eta_icm's) and `lambda` (lambda_T and lambda_S likewise; the value is
-lambda_T's). The base configuration is variant ecim on rough at the quick
+lambda_T's). The base configuration is variant ecim on rough at the tiny
 budget, changed by the shorthands and `--set`. Each point is a resumable run
 (a folder holding another configuration is an error), so an interrupted
 sweep continues where it stopped.
@@ -44,7 +44,7 @@ ALIASES = {"beta_max": "ecim.beta_max", "tau": "ecim.tau", "sigma": "ecim.sigma"
 SCALED = {"eta": ("ecim.eta_icm", "ecim.eta_rnd", "ecim.eta_cnt"), "lambda": ("ecim.lambda_T", "ecim.lambda_S")}
 """Short grid names that scale several fields together; the value given is the first field's."""
 DEFAULT_GRID = {"beta_max": [0.01, 0.02, 0.04]}
-BASE = C.TrainConfig(variant="ecim", terrain="rough", budget="quick")
+BASE = C.TrainConfig(variant="ecim", terrain="rough", budget="tiny")
 """The sweep's own defaults (the shorthands and --set change them)."""
 SHORTHANDS = ("variant", "terrain", "budget", "seed", "num_envs", "iterations", "nthread", "torch_threads", "device")
 EVAL_COLUMNS = ("reward", "pitch_rms", "joint_acc_rms_si", "acc_rms_si", "torque_rms_si")

@@ -100,7 +100,7 @@ def test_bad_names_and_foreign_runs_give_one_line_errors(tmp_path):
     assert not (tmp_path / "x").exists()
     run = tmp_path / "y" / "runs" / "ppo" / "flat" / "seed1"
     run.mkdir(parents=True)
-    (run / "config.json").write_text(json.dumps({"variant": "ppo", "budget": "quick"}))
+    (run / "config.json").write_text(json.dumps({"variant": "ppo", "budget": "tiny"}))
     with pytest.raises(ValueError, match="holds a run with another configuration"):
         make_plan("smoke", out=tmp_path / "y")
 
