@@ -1,10 +1,13 @@
 #!/usr/bin/env bash
 # Reproduce the paper's experiments at a chosen budget, then write the report.
-#   bash reproduce.sh [--quick | --paper | --smoke] [--seeds N] [--terrains a,b]
-#                     [--variants a,b] [--device D] [--out DIR] [--no-calibrate]
-# Default budget: standard; default OUT: results/<budget>. Interrupt at will:
-# the same command resumes. The first run sets up ./.venv (scripts/setup_venv.sh).
+#   bash reproduce.sh --quick      serve the committed evidence (evidence/) in minutes: the report, a fresh
+#                                  evaluation of every final policy, a provenance re-run; no training
+#   bash reproduce.sh [--standard | --tiny | --paper | --smoke] [--seeds N] [--terrains a,b]
+#                     [--variants a,b] [--device D] [--out DIR] [--no-calibrate] [--set NAME=VALUE]
+# --standard (the default) re-creates the evidence set; OUT defaults to results/<budget>
+# (results/quick with --quick). Interrupt at will: the same command resumes. Bad input: one
+# line `error: ...`, exit 2. The first run sets up ./.venv (scripts/setup_venv.sh).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 source "$ROOT/scripts/setup_venv.sh"
-exec "$ECIM_PY" -m ecim_ref reproduce "$@"
+exec "$ECIM_PY" -c "import sys; from ecim_ref.reproduce import main; sys.exit(main())" "$@"

@@ -23,7 +23,10 @@ paired by seed), the statistics from `stats.py`, the verdicts from
 * Cells: `mean [95 % interval] (paper)`; one seed: `mean (1 seed)`, an
   anecdote without interval; `k/N censored` where seeds never reached R*.
 * Output: OUT/report.md, OUT/tables/*.csv (per_run, summary, differences,
-  learning_curves, table2-9, r_star, claims) and OUT/figures/*.png. Every
+  learning_curves, table2-9, r_star, claims) and OUT/figures/*.png; served
+  by `reproduce.sh --quick` (serve.py), also the section "Served evidence"
+  (the plan's status, the fresh evaluation of the final policies, the
+  provenance check), OUT/fresh_evaluation.md and its CSV tables. Every
   number is computed before anything is written; each file is written
   atomically through `files.py`, report.md last. Bad input is a ValueError
   with a one-line message, raised before any file is written.
@@ -127,7 +130,63 @@ def _verdict_text(c: dict) -> str:
     return f"**{c['verdict']}**" + (f" ({c['why']})" if c["verdict"] != "supported" else "")
 
 
-def render_markdown(a: Analysis, figure_names, claim_rows: list[dict], diffs: list[dict]) -> str:
+FRESH_COLUMNS = (("reward", "Reward", "{:.3f}"), ("distance", "Distance [m]", "{:.2f}"),
+                 ("vel_error", "Vel. error [m/s]", "{:.3f}"), ("falls", "Falls", "{:g}"),
+                 ("pitch_rms", "Pitch RMS [rad]", "{:.4f}"), ("acc_rms_si", "Acc RMS [m/s²]", "{:.3f}"),
+                 ("torque_rms_si", "Torque RMS [N·m]", "{:.2f}"))
+"""The fresh-evaluation table's eval.csv columns (serve.FRESH_KEYS), labels and formats."""
+
+
+def provenance_line(c: dict) -> str:
+    """One line of the provenance check: the run, its first K iterations re-run, identical or the largest difference."""
+    head = f"{c['run']}, first {c['iterations']} iterations re-run: "
+    if c["identical"]:
+        return head + "identical"
+    return head + (f"largest relative difference {c['rel_diff']:.3g} in column {c['column']} at iteration "
+                   f"{c['iteration']} (fresh {c['fresh'] or 'empty'}, committed {c['committed'] or 'empty'})")
+
+
+def served_sections(s: dict) -> tuple[list[str], dict, str]:
+    """`reproduce.sh --quick`'s section of report.md (the plan's status, the fresh evaluation, the
+    provenance check), its CSV tables and fresh_evaluation.md, from serve.serve's dict."""
+    status, fresh, checks = s["status"], s["fresh"], s["provenance"]
+    n = {k: [r for r in status if r["status"] == k] for k in ("finished", "partial", "not yet run")}
+    L = ["## Served evidence (`reproduce.sh --quick`)", "",
+         f"{len(status)} runs planned in `{s['evidence']}`: {len(n['finished'])} finished, {len(n['partial'])} "
+         f"partial, {len(n['not yet run'])} not yet run."]
+    if n["partial"]:
+        L.append("Partial: " + ", ".join(f"{r['run']} ({r['iterations']}/{r['of']})" for r in n["partial"]) + ".")
+    for opt, what in ((False, "Not yet run"), (True, "Not yet run, optional")):
+        names = [r["run"] for r in n["not yet run"] if r["optional"] == opt]
+        if names:
+            L.append(f"{what}: {', '.join(names)}.")
+    text = (f"Each committed final policy (`policy.pt`) evaluated anew with evaluation seed {s['eval_seed']} (the "
+            f"periodic evaluations of `eval.csv` used {fresh[0]['committed_eval_seed'] if fresh else 'another'}), "
+            "in the same clean conditions (deterministic mean action, the fixed commands, no curriculum, noise, "
+            "pushes or randomisation) and with the run's own episodes and seconds; cells `fresh (committed final "
+            "evaluation)`. The seed draws the random tiles; where they do not depend on it (flat ground) nothing "
+            f"random is left, so the numbers repeat exactly. {sum(r['repeats_exactly'] for r in fresh)} of "
+            f"{len(fresh)} runs repeat their committed final evaluation exactly.")
+    table = _md_table(["Run", "Iteration", "Episodes"] + [label for _, label, _ in FRESH_COLUMNS],
+                      [[r["run"], str(r["iteration"]), f"{r['episodes']} x {r['seconds']:g} s"]
+                       + [f"{fmt(r[k], f)} ({fmt(r[k + '_committed'], f)})" for k, _, f in FRESH_COLUMNS]
+                       for r in fresh]) if fresh else ["No committed policy.pt yet."]
+    L += ["", "### Fresh evaluation of the committed final policies", "", text, ""] + table + [
+        "", "Also in [fresh_evaluation.md](fresh_evaluation.md) and `tables/fresh_evaluation.csv`.", ""]
+    L += ["### Provenance check", "",
+          f"The first iterations (at most {s['check_iterations']}) of one committed run per variant, re-run from its "
+          "`config.json` (the same seed, thread counts and settings) in a temporary folder; its metrics.csv rows "
+          "compared with the committed ones cell by cell as written: identical, or the largest relative "
+          "difference |a - b| / max(|a|, |b|) with its column.", ""]
+    L += [f"* {provenance_line(c)} (run made at commit {c['made_at']}, re-run at {c['checked_at']})"
+          for c in checks] or ["No run to check" + (" (--check-iterations 0)." if not s["check_iterations"] else ".")]
+    fresh_md = "\n".join(["# Fresh evaluation of the committed final policies", "", text, ""] + table) + "\n"
+    csvs = {"evidence_status.csv": status, "fresh_evaluation.csv": fresh, "provenance.csv": checks}
+    return L + [""], {k: v or [{"note": "no data"}] for k, v in csvs.items()}, fresh_md
+
+
+def render_markdown(a: Analysis, figure_names, claim_rows: list[dict], diffs: list[dict],
+                    served_lines=()) -> str:
     L = ["# ECIM results report", "", budget_statement(a), ""]
     if A.one_seed(a):
         L += ["**1 seed per variant and terrain: every number below is an anecdote; no interval can be given and "
@@ -156,6 +215,7 @@ def render_markdown(a: Analysis, figure_names, claim_rows: list[dict], diffs: li
           "Terrain level: the curriculum's mean row of the training robots over the final iterations.",
           f"* Cells: `mean [95 % bootstrap interval] (paper)` over seeds ({a.n_boot} resamples, seeded); `(1 seed)`: "
           f"an anecdote, no interval; `{NA}` = no data. Tables 2, 8 and 9 use the paper's six terrains only.", ""]
+    L += list(served_lines)
     for v in a.variants:
         L += [f"## Table {A.TABLE_NO[v]}: {A.PAPER_NAME[v]} (ours (paper))", ""] + variant_table(a, v) + [""]
     L += ["## Paired differences over seeds", "",
@@ -262,16 +322,23 @@ def tables(a: Analysis, claim_rows: list[dict], diffs: list[dict]) -> dict:
 
 
 def build_report(results_dir, out_dir=None, r_star_fraction: float = A.R_STAR_FRACTION,
-                 final_fraction: float = A.FINAL_FRACTION, k_window: int | None = None, n_boot: int = 2000) -> Path:
+                 final_fraction: float = A.FINAL_FRACTION, k_window: int | None = None, n_boot: int = 2000,
+                 served: dict | None = None) -> Path:
     """Write OUT/report.md, OUT/tables/*.csv and OUT/figures/*.png (default OUT =
     RESULTS_DIR/report); everything is computed before anything is written, each
-    file is written atomically and report.md last. Returns report.md's path."""
+    file is written atomically and report.md last. `served`: serve.serve's fresh
+    evaluations and provenance checks, rendered by `served_sections`. Returns
+    report.md's path."""
     a = A.analyse(load_runs(results_dir), r_star_fraction, final_fraction, k_window, n_boot)
     out = Path(out_dir) if out_dir is not None else Path(results_dir) / "report"
     claim_rows, diffs = claims(a), A.differences(a)
     figs = figures(a)
     csvs = tables(a, claim_rows, diffs)
-    md = render_markdown(a, list(figs), claim_rows, diffs)
+    served_lines, texts = (), {}
+    if served is not None:
+        served_lines, served_csvs, texts["fresh_evaluation.md"] = served_sections(served)
+        csvs.update(served_csvs)
+    md = render_markdown(a, list(figs), claim_rows, diffs, served_lines)
     try:
         for sub in ("tables", "figures"):
             (out / sub).mkdir(parents=True, exist_ok=True)
@@ -279,6 +346,8 @@ def build_report(results_dir, out_dir=None, r_star_fraction: float = A.R_STAR_FR
             write_csv(out / "tables" / name, rows)
         for name, png in figs.items():
             atomic_write_bytes(out / "figures" / name, png)
+        for name, text in texts.items():
+            atomic_write_text(out / name, text)
         atomic_write_text(out / "report.md", md)
     except OSError as e:
         raise ValueError(f"cannot write the report to {out}: {e.strerror or e}") from None

@@ -1,5 +1,6 @@
-"""`bash reproduce.sh [--quick | --paper | --smoke] ...`: train the whole plan
-(variants x terrains x seeds), resumably, then write the report.
+"""`bash reproduce.sh [--standard | --tiny | --paper | --smoke] ...`: train a
+plan of runs (variants x terrains x seeds), resumably, then write the report;
+`bash reproduce.sh --quick` serves the committed evidence instead (serve.py).
 
 Paper section
 -------------
@@ -8,27 +9,40 @@ terrains) and Sec. 4.4 (five variants). The report is `report.py`'s.
 
 What the paper leaves open and what we chose
 --------------------------------------------
-* Seeds: the paper does not say how many runs its (fractional) table values
-  average. Defaults (PLANS): 1 seed for smoke, quick and standard, 3 for
-  paper; `--seeds N` runs seeds 1..N.
-* Plans: `--quick` and the default `standard` run all five variants on the
-  paper's six terrains; `--smoke` (for CI) 2 variants x 2 terrains x 1 seed.
-  The size of every run comes from `config.BUDGETS`, nothing is hard-coded
-  here; OUT defaults to results/<budget>.
+* The plans (PLANS), one per budget, each defined once here: per terrain the
+  variants it trains, the seeds 1..N, the thread counts and the `--set`
+  settings of every run. `--standard` (the default) is the evidence set
+  (EVIDENCE, issue 11): flat ground with all five variants, rough (the
+  medium terrain) and stairs_up (the complex one, optional: "if the time
+  allows") with PPO and ECIM, seeds 1, 2, 3, at the standard budget, with
+  the 128-64-32 actor and critic for every variant (a CPU budget choice; the
+  paper's is 512-256-128). The committed evidence/ folder holds this plan's
+  runs, and `--quick` reads it to know what to find. `--tiny` (128 robots x
+  24 steps x 12 iterations) and `--paper` run all five variants on the
+  paper's six terrains (1 and 3 seeds); `--smoke` (for CI) PPO and ECIM on
+  flat and rough, 1 seed. `--seeds N` runs seeds 1..N; `--variants` and
+  `--terrains` pick from the plan (a terrain the plan lacks gets every variant
+  of the plan). The size of every run comes from `config.BUDGETS`; OUT
+  defaults to results/<budget>.
 * A run is finished when its metrics.csv has the budget's iterations and its
   config.json equals the one this plan would write (the execution-only keys
   device, nthread and torch_threads and the recorded code version aside; the
-  plan's configuration includes any `--set NAME=VALUE`). A run folder with another
-  configuration is an error, never silently mixed in; a partial run resumes
-  from its checkpoint (train(..., resume=True)), bit-identical to an
-  uninterrupted one, so an interrupted reproduce gives the same report.
-  The report covers every run under OUT/runs, also runs of other plans.
+  plan's configuration includes its settings and any `--set NAME=VALUE`). A
+  run folder with another configuration is an error, never silently mixed in;
+  a partial run resumes from its checkpoint (train(..., resume=True)),
+  bit-identical to an uninterrupted one, so an interrupted reproduce gives the
+  same report. The report covers every run under OUT/runs, also runs of other
+  plans.
 * Calibration: two iterations of `ppo` and `ecim` at the budget's size in a
   temporary folder (the second one timed) and one evaluation, extrapolated
   to the unfinished iterations and evaluations (`ecim` for every ablation).
-  A rough figure: it ignores curriculum and episode-length effects.
+  A rough figure: it ignores curriculum, terrain and episode-length effects.
 * Progress: one tqdm bar over the plan's iterations, advanced after every
   iteration through train()'s `on_iteration` hook; the per-run bars are off.
+* Errors: bad input (an unknown option, name or value, a results folder with
+  a run of another configuration) is one line `error: ...` on stderr and exit
+  status 2 (`main`, which reproduce.sh calls), raised before anything is
+  written.
 
 References
 ----------
@@ -39,6 +53,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import sys
 import tempfile
 import time
 from dataclasses import dataclass
@@ -47,14 +62,38 @@ from pathlib import Path
 from . import config as C
 
 PAPER_TERRAINS = C.PAPER_TERRAINS  # the one definition lives in config.py
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What a budget's plan trains."""
+
+    runs: dict
+    """terrain -> the variants trained on it, in run order."""
+    seeds: int
+    """seeds 1..seeds of every (variant, terrain)."""
+    threads: int = 2
+    """physics and torch threads of every run."""
+    overrides: tuple = ()
+    """`--set NAME=VALUE` settings of every run (`ecim.*`: the ECIM variants only)."""
+    optional: tuple = ()
+    """terrains that may stay unrun ("if the time allows")."""
+
+
+EVIDENCE = Plan(runs={"flat": C.VARIANTS, "rough": ("ppo", "ecim"), "stairs_up": ("ppo", "ecim")}, seeds=3,
+                overrides=("ppo.actor_hidden=128,64,32", "ppo.critic_hidden=128,64,32"), optional=("stairs_up",))
+"""The evidence set (issue 11), trained by `--standard` and served from evidence/ by `--quick`."""
+EVIDENCE_DIR = Path(__file__).resolve().parents[1] / "evidence"
+"""The committed evidence: EVIDENCE_DIR/runs/<variant>/<terrain>/seed<k>/."""
+ALL = Plan(runs={t: C.VARIANTS for t in PAPER_TERRAINS}, seeds=1)
+"""Every variant on the paper's six terrains (the plan of a budget without one of its own)."""
 PLANS = {
-    "smoke": dict(variants=("ppo", "ecim"), terrains=("flat", "rough"), seeds=1, threads=1),
-    "tiny": dict(variants=C.VARIANTS, terrains=PAPER_TERRAINS, seeds=1, threads=2),
-    "standard": dict(variants=C.VARIANTS, terrains=PAPER_TERRAINS, seeds=1, threads=2),
-    "paper": dict(variants=C.VARIANTS, terrains=PAPER_TERRAINS, seeds=3, threads=2),
+    "smoke": Plan(runs={"flat": ("ppo", "ecim"), "rough": ("ppo", "ecim")}, seeds=1, threads=1),
+    "tiny": ALL,
+    "standard": EVIDENCE,
+    "paper": dataclasses.replace(ALL, seeds=3),
 }
-"""Default plan of each budget: variants, terrains, number of seeds, and physics /
-torch threads (1 for smoke's 8 robots: more threads only cost there, and on a
+"""The plan of each budget (threads 1 for smoke's 8 robots: more threads only cost there, and on a
 busy 2-core machine they made smoke iterations ten times slower)."""
 EXEC_KEYS = ("device", "nthread", "torch_threads", "code")
 """config.json keys that do not make a run another run."""
@@ -126,60 +165,72 @@ def refresh_status(run: PlannedRun) -> PlannedRun:
 
 
 PLAN_KEYS = ("variant", "terrain", "seed", "budget")
-"""Fields the plan itself sets (--variants, --terrains, --seeds, --quick/--paper/--smoke), not --set."""
+"""Fields the plan itself sets (--variants, --terrains, --seeds, --standard/--tiny/--paper/--smoke), not --set."""
+
+
+def plan_of(budget: str) -> Plan:
+    """The Plan of a budget (ALL for a budget without one of its own)."""
+    if budget not in C.BUDGETS:
+        raise ValueError(f"unknown budget {budget!r}; valid: {', '.join(C.BUDGETS)}")
+    return PLANS.get(budget, ALL)
 
 
 def make_plan(budget: str = "standard", variants=None, terrains=None, seeds: int | None = None, out=None,
               device: str | None = None, nthread: int | None = None, torch_threads: int | None = None,
               overrides=()) -> list[PlannedRun]:
-    """The runs of a plan, with their status read from OUT/runs. `overrides` are
-    config.apply_overrides' NAME=VALUE settings, applied to every run (`ecim.*`
-    to the ECIM variants only)."""
-    if budget not in C.BUDGETS:
-        raise ValueError(f"unknown budget {budget!r}; valid: {', '.join(C.BUDGETS)}")
-    plan = PLANS[budget] if budget in PLANS else PLANS["standard"]
-    variants = _names(variants, plan["variants"], C.VARIANTS, "variant")
-    terrains = _names(terrains, plan["terrains"], C.TERRAINS, "terrain")
-    seeds = plan["seeds"] if seeds is None else int(seeds)
-    nthread, torch_threads = nthread or plan["threads"], torch_threads or plan["threads"]
+    """The runs of a budget's plan (PLANS), with their status read from OUT/runs,
+    ordered terrain, seed, variant. `variants` / `terrains` pick from the plan;
+    `overrides` are config.apply_overrides' NAME=VALUE settings, applied to every
+    run after the plan's own (`ecim.*` to the ECIM variants only)."""
+    plan = plan_of(budget)
+    plan_variants = [v for v in C.VARIANTS if any(v in vs for vs in plan.runs.values())]
+    variants = _names(variants, plan_variants, C.VARIANTS, "variant")
+    terrains = _names(terrains, plan.runs, C.TERRAINS, "terrain")
+    seeds = plan.seeds if seeds is None else int(seeds)
+    nthread, torch_threads = nthread or plan.threads, torch_threads or plan.threads
     device = device or C.TrainConfig().device
     if seeds < 1:
         raise ValueError(f"--seeds must be at least 1, got {seeds}")
     out = Path(out) if out is not None else Path("results") / budget
-    overrides = list(overrides)
+    overrides = list(plan.overrides) + list(overrides)
     for o in overrides:
         if o.partition("=")[0].strip() in PLAN_KEYS:
             raise ValueError(f"--set {o}: the plan sets {', '.join(PLAN_KEYS)} (use --variants, --terrains, "
                              "--seeds or the budget flags)")
     runs = []
-    for v in variants:
-        for t in terrains:
-            for s in range(1, seeds + 1):
+    for t in terrains:
+        for s in range(1, seeds + 1):
+            for v in variants:
+                if v not in plan.runs.get(t, plan_variants):
+                    continue
                 cfg = C.TrainConfig(variant=v, terrain=t, seed=s, budget=budget, device=device, nthread=nthread,
                                     torch_threads=torch_threads, ecim=C.variant_config(v))
                 cfg = C.validate(C.apply_overrides(cfg, overrides, ppo_skips_ecim=True))
-                runs.append(refresh_status(PlannedRun(cfg, out / "runs" / v / t / f"seed{s}")))
-    return runs
+                runs.append(PlannedRun(cfg, out / "runs" / v / t / f"seed{s}"))
+    if not runs:
+        raise ValueError(f"the {budget} plan has no run of variant {', '.join(variants)} on terrain "
+                         f"{', '.join(terrains)}")
+    return [refresh_status(r) for r in runs]
 
 
 def describe(plan: list[PlannedRun]) -> str:
     b = plan[0].cfg.resolved_budget()
-    vs = list(dict.fromkeys(r.cfg.variant for r in plan))
     ts = list(dict.fromkeys(r.cfg.terrain for r in plan))
-    ns = len({r.cfg.seed for r in plan})
+    ns = sorted({r.cfg.seed for r in plan})
     per = b.num_envs * b.num_steps * b.iterations
     st = {k: sum(r.status == k for r in plan) for k in ("finished", "partial", "new")}
-    return "\n".join([
-        f"plan: budget {plan[0].cfg.budget}: {b.num_envs} robots x {b.num_steps} steps x {b.iterations} iterations "
-        f"= {per:,} env steps per run, evaluation every {b.eval_every} ({b.eval_episodes} episodes of "
-        f"{b.eval_seconds:g} s)",
-        f"  variants ({len(vs)}): {', '.join(vs)}",
-        f"  terrains ({len(ts)}): {', '.join(ts)}",
-        f"  seeds ({ns}): 1..{ns}",
-        f"  {len(plan)} run{'s' * (len(plan) != 1)}, {len(plan) * b.iterations:,} iterations, "
-        f"{len(plan) * per:,} env steps; out: {plan[0].out.parents[3]}",
-        f"  status: {st['finished']} finished, {st['partial']} partial (resumed from their checkpoints), "
-        f"{st['new']} new"])
+    lines = [f"plan: budget {plan[0].cfg.budget}: {b.num_envs} robots x {b.num_steps} steps x {b.iterations} "
+             f"iterations = {per:,} env steps per run, evaluation every {b.eval_every} ({b.eval_episodes} episodes "
+             f"of {b.eval_seconds:g} s)"]
+    for t in ts:
+        vs = list(dict.fromkeys(r.cfg.variant for r in plan if r.cfg.terrain == t))
+        lines.append(f"  {t} ({len(vs)} variant{'s' * (len(vs) != 1)}): {', '.join(vs)}")
+    lines += [f"  seeds ({len(ns)}): {', '.join(map(str, ns))}",
+              f"  {len(plan)} run{'s' * (len(plan) != 1)}, {len(plan) * b.iterations:,} iterations, "
+              f"{len(plan) * per:,} env steps; out: {plan[0].out.parents[3]}",
+              f"  status: {st['finished']} finished, {st['partial']} partial (resumed from their checkpoints), "
+              f"{st['new']} new"]
+    return "\n".join(lines)
 
 
 def _evals_left(done: int, b: C.Budget) -> int:
@@ -277,8 +328,9 @@ def reproduce(budget: str = "standard", variants=None, terrains=None, seeds: int
     """Plan, calibrate, train and report; the path of report.md (None if stopped early)."""
     from .report import build_report
     plan = make_plan(budget, variants, terrains, seeds, out, device, nthread, torch_threads, overrides)
-    if overrides:
-        echo(f"settings (--set): {' '.join(overrides)}")
+    settings = [*plan_of(budget).overrides, *overrides]
+    if settings:
+        echo(f"settings (--set): {' '.join(settings)}")
     echo(describe(plan))
     if calibration and any(r.status != "finished" for r in plan):
         echo("calibrating: 2 iterations of ppo and ecim and one evaluation at this size ...")
@@ -298,16 +350,30 @@ def reproduce(budget: str = "standard", variants=None, terrains=None, seeds: int
 def add_arguments(p) -> None:
     """The options of `python -m ecim_ref reproduce` (and reproduce.sh)."""
     g = p.add_mutually_exclusive_group()
-    for name in ("tiny", "paper", "smoke"):
-        g.add_argument(f"--{name}", dest="budget", action="store_const", const=name, help=f"budget {name}")
-    g.add_argument("--quick", dest="budget", action="store_const", const="tiny", help="for now: as --tiny")
+    for name, what in (("standard", "the evidence set (default): flat x 5 variants, rough and stairs_up x ppo, ecim; "
+                        "seeds 1-3; 1024 robots x 24 steps x 1000 iterations; 128-64-32 actor and critic"),
+                       ("tiny", "5 variants x the paper's 6 terrains at 128 robots x 24 steps x 12 iterations"),
+                       ("paper", "5 variants x 6 terrains x 3 seeds at the paper's 2048 x 24 x 2000"),
+                       ("smoke", "seconds: ppo, ecim x flat, rough at 8 robots x 8 steps x 3 iterations (tests)")):
+        g.add_argument(f"--{name}", dest="budget", action="store_const", const=name, help=what)
     p.set_defaults(budget="standard")
-    p.add_argument("--seeds", type=int, default=None, help=f"run seeds 1..N (default: {PLANS['standard']['seeds']}; "
-                   f"{PLANS['paper']['seeds']} with --paper)")
-    p.add_argument("--terrains", default=None, help="comma-separated (default: the paper's six)")
-    p.add_argument("--variants", default=None, help=f"comma-separated (default: all of {', '.join(C.VARIANTS)})")
+    p.add_argument("--quick", action="store_true",
+                   help="train nothing: serve the plan's committed runs (default: the evidence set in evidence/): "
+                        "the report, a fresh evaluation of every final policy and a provenance re-run of the first "
+                        "iterations of one run per variant")
+    p.add_argument("--seeds", type=int, default=None, help=f"run seeds 1..N (default: {PLANS['standard'].seeds}; "
+                   f"{PLANS['tiny'].seeds} with --tiny, {PLANS['smoke'].seeds} with --smoke)")
+    p.add_argument("--terrains", default=None, help="comma-separated, from the plan's (default: all of them)")
+    p.add_argument("--variants", default=None, help="comma-separated, from the plan's (default: all of them)")
     p.add_argument("--device", default=None, help=f"torch device (default: {C.TrainConfig().device})")
-    p.add_argument("--out", type=Path, default=None, help="default: results/<budget>")
+    p.add_argument("--out", type=Path, default=None, help="default: results/<budget>; results/quick with --quick")
+    p.add_argument("--evidence", type=Path, default=None,
+                   help="with --quick: the folder holding runs/ (default: evidence/ for the standard plan, else "
+                        "results/<budget>)")
+    p.add_argument("--check-iterations", type=int, default=None, metavar="K",
+                   help="with --quick: iterations the provenance check re-runs (default: 10; 0: no check)")
+    p.add_argument("--eval-seed", type=int, default=None,
+                   help="with --quick: seed of the fresh evaluations (default: 31415926)")
     p.add_argument("--no-calibrate", action="store_true", help="skip the wall-time estimate")
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--nthread", type=int, default=None, help="physics threads (default: 1 for smoke, else 2)")
@@ -327,8 +393,26 @@ class _HelpConfig(argparse.Action):
         parser.exit()
 
 
+QUICK_ONLY = ("evidence", "check_iterations", "eval_seed")
+"""Options that only --quick takes."""
+
+
 def run(args) -> int:
-    """`python -m ecim_ref reproduce`: 0 when the plan is complete and reported, 1 if stopped early."""
+    """`python -m ecim_ref reproduce`: 0 when the plan is complete and reported (or served, with
+    --quick), 1 if stopped early."""
+    if args.quick:
+        from . import serve as S
+        evidence = args.evidence or (EVIDENCE_DIR if args.budget == "standard" else Path("results") / args.budget)
+        if not Path(evidence).is_dir():
+            raise ValueError(f"no evidence folder at {evidence} (give --evidence DIR)")
+        plan = make_plan(args.budget, args.variants, args.terrains, args.seeds, evidence, args.device,
+                         args.nthread, args.torch_threads, args.set)
+        S.serve(plan, args.out, S.CHECK_ITERATIONS if args.check_iterations is None else args.check_iterations,
+                S.FRESH_EVAL_SEED if args.eval_seed is None else args.eval_seed)
+        return 0
+    given = [f"--{k.replace('_', '-')}" for k in QUICK_ONLY if getattr(args, k, None) is not None]
+    if given:
+        raise ValueError(f"{', '.join(given)} only go with --quick")
     md = reproduce(args.budget, args.variants, args.terrains, args.seeds, args.out, args.device,
                    not args.no_calibrate, not args.no_progress, nthread=args.nthread, torch_threads=args.torch_threads,
                    overrides=args.set)
@@ -336,3 +420,32 @@ def run(args) -> int:
 
 
 main_args = run  # the name of earlier versions
+
+
+class _OneLineParser(argparse.ArgumentParser):
+    """argparse whose errors (an unknown option, a bad value) are one line `error: ...`, exit 2."""
+
+    def error(self, message):
+        self.exit(2, f"error: {message}\n")
+
+
+def main(argv=None) -> int:
+    """reproduce.sh: `run` with one-line errors (exit 2) for bad input, no traceback."""
+    p = _OneLineParser(prog="reproduce.sh", description="Train a plan of runs (variants x terrains x seeds), "
+                       "resumably, then write the report; --quick serves the committed evidence instead.")
+    add_arguments(p)
+    args = p.parse_args(sys.argv[1:] if argv is None else argv)
+    errors = [ValueError, FileNotFoundError, PermissionError, IsADirectoryError, NotADirectoryError]
+    try:
+        return run(args)
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except Exception as e:
+        train = sys.modules.get("ecim_ref.train")
+        if train is not None:
+            errors.append(train.CheckpointError)
+        if not isinstance(e, tuple(errors)):
+            raise
+        print(f"error: {str(e).splitlines()[0] if str(e) else type(e).__name__}", file=sys.stderr)
+        return 2

@@ -1,5 +1,7 @@
 """reproduce.sh end to end on the smoke plan (2 variants x 2 terrains x 1 seed),
-interrupted-and-resumed plans, and one-line errors for bad names."""
+interrupted-and-resumed plans, one-line errors for bad input, the evidence plan
+of --standard, --quick serving a fake evidence folder (report, fresh
+evaluation, provenance check) and --tiny."""
 
 import json
 import subprocess
@@ -158,3 +160,134 @@ def test_train_calls_on_iteration_after_evaluation_and_checkpoint(tmp_path):
     assert calls == [(i, i, evals[i - 1], i if i % b.checkpoint_every == 0 else None)
                      for i in range(1, b.iterations + 1)]
     assert tr.iteration == b.iterations
+
+
+# ---------------------------------------------------------------- the evidence plan, --quick, --tiny
+def test_the_standard_plan_is_exactly_the_evidence_set(tmp_path):
+    from ecim_ref.reproduce import EVIDENCE, PLANS
+    plan = make_plan("standard", out=tmp_path)
+    want = {(v, "flat", s) for v in C.VARIANTS for s in (1, 2, 3)}
+    want |= {(v, t, s) for v in ("ppo", "ecim") for t in ("rough", "stairs_up") for s in (1, 2, 3)}
+    assert [(r.cfg.variant, r.cfg.terrain, r.cfg.seed) for r in plan] == sorted(
+        want, key=lambda x: (("flat", "rough", "stairs_up").index(x[1]), x[2], C.VARIANTS.index(x[0])))
+    assert PLANS["standard"] is EVIDENCE and EVIDENCE.optional == ("stairs_up",)
+    assert sum(r.cfg.terrain not in EVIDENCE.optional for r in plan) == 21
+    for r in plan:
+        assert r.cfg.budget == "standard" and r.cfg.resolved_budget() == C.BUDGETS["standard"]
+        assert r.cfg.ppo.actor_hidden == r.cfg.ppo.critic_hidden == (128, 64, 32)
+        assert (r.cfg.nthread, r.cfg.torch_threads) == (2, 2) and r.status == "new"
+        assert r.out == tmp_path / "runs" / r.cfg.variant / r.cfg.terrain / f"seed{r.cfg.seed}"
+    assert len(make_plan("standard", out=tmp_path, terrains="rough", seeds=1)) == 2
+    with pytest.raises(ValueError, match="has no run of variant ecim_minus_mcrf on terrain rough"):
+        make_plan("standard", out=tmp_path, terrains="rough", variants="ecim_minus_mcrf")
+
+
+def _snapshot(folder: Path) -> dict:
+    return {p.relative_to(folder): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+@pytest.fixture(scope="module")
+def fake_evidence(tmp_path_factory):
+    """Two smoke runs (ppo, ecim on flat, with policy.pt): a fake evidence folder of the smoke plan."""
+    ev = tmp_path_factory.mktemp("evidence")
+    r = _sh("--smoke", "--terrains", "flat", "--out", ev, "--no-calibrate", "--no-progress")
+    assert r.returncode == 0, r.stderr[-2000:]
+    for v in ("ppo", "ecim"):
+        assert (ev / "runs" / v / "flat" / "seed1" / "policy.pt").is_file()
+    return ev
+
+
+@pytest.mark.mujoco
+def test_quick_serves_the_evidence_report_fresh_evaluation_and_provenance(fake_evidence, tmp_path):
+    from ecim_ref.evaluate import EVAL_SEED
+    from ecim_ref.serve import FRESH_EVAL_SEED
+    before = _snapshot(fake_evidence)
+    out = tmp_path / "q"
+    r = _sh("--quick", "--smoke", "--evidence", fake_evidence, "--out", out)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert _snapshot(fake_evidence) == before  # nothing written into the evidence
+    md = out / "report" / "report.md"
+    assert f"report: {md}" in r.stdout and "4 runs planned: 2 finished, 0 partial, 2 not yet run" in r.stdout
+    for v in ("ppo", "ecim"):
+        assert f"provenance {v}/flat/seed1, first 3 iterations re-run: identical" in r.stdout
+    text = md.read_text()
+    assert "## Served evidence" in text and "Not yet run: ppo/rough/seed1, ecim/rough/seed1." in text
+    assert "## Table 3: PPO" in text  # the report from the committed logs
+    assert f"evaluation seed {FRESH_EVAL_SEED}" in text and FRESH_EVAL_SEED != EVAL_SEED
+    assert "[fresh_evaluation.md](fresh_evaluation.md)" in text and (out / "report" / "fresh_evaluation.md").is_file()
+    rows = (out / "report" / "tables" / "fresh_evaluation.csv").read_text().splitlines()
+    assert len(rows) == 3 and rows[1].startswith("ppo/flat/seed1,ppo,flat,1,3,31415926,20261214,2,0.4,")
+    assert "| ppo/flat/seed1 | 3 | 2 x 0.4 s |" in text
+    assert "* ppo/flat/seed1, first 3 iterations re-run: identical" in text
+    assert "* ecim/flat/seed1, first 3 iterations re-run: identical" in text
+    assert (out / "report" / "tables" / "provenance.csv").read_text().count(",True,0.0,") == 2
+
+
+@pytest.mark.mujoco
+def test_a_tampered_committed_metrics_csv_makes_the_provenance_check_report_a_difference(fake_evidence, tmp_path):
+    import shutil
+
+    from ecim_ref.files import read_csv, write_csv
+    from ecim_ref.report import provenance_line
+    from ecim_ref.serve import provenance
+    run = tmp_path / "run"
+    shutil.copytree(fake_evidence / "runs" / "ppo" / "flat" / "seed1", run)
+    rows = read_csv(run / "metrics.csv")
+    rows[1]["value_loss"] = repr(float(rows[1]["value_loss"]) * (1 + 1e-3))  # iteration 2, one cell
+    write_csv(run / "metrics.csv", rows)
+    c, _ = provenance(run, 10)
+    assert not c["identical"] and (c["column"], c["iteration"], c["iterations"]) == ("value_loss", "2", 3)
+    assert c["rel_diff"] == pytest.approx(1e-3 / (1 + 1e-3), rel=1e-6)
+    assert provenance_line(c).startswith("ppo/flat/seed1, first 3 iterations re-run: largest relative difference "
+                                         "0.000999 in column value_loss at iteration 2 (fresh ")
+
+
+def test_compare_rows_finds_the_largest_relative_difference():
+    from ecim_ref.serve import compare_rows
+    a = [{"iteration": "1", "x": "1.0", "y": ""}, {"iteration": "2", "x": "2.0", "y": "5"}]
+    assert compare_rows(a, [dict(r) for r in a])["identical"]
+    b = [{"iteration": "1", "x": "1.0", "y": ""}, {"iteration": "2", "x": "2.2", "y": "5.0"}]
+    c = compare_rows(a, b)
+    assert not c["identical"] and (c["column"], c["iteration"]) == ("x", "2")
+    assert c["rel_diff"] == pytest.approx(0.2 / 2.2)
+    c = compare_rows(a, [a[0], {**a[1], "y": ""}])  # a number against an empty cell
+    assert (c["column"], c["rel_diff"]) == ("y", 1.0)
+    assert compare_rows(a, a[:1])["column"] == "(rows)"
+
+
+@pytest.mark.mujoco
+def test_tiny_still_trains(tmp_path):
+    out = tmp_path / "tiny"
+    r = _sh("--tiny", "--variants", "ppo", "--terrains", "flat", "--set", "num_envs=64", "--set", "iterations=2",
+            "--nthread", "1", "--torch-threads", "1", "--out", out, "--no-calibrate", "--no-progress")
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "plan: budget tiny: 64 robots x 24 steps x 2 iterations" in r.stdout
+    run = out / "runs" / "ppo" / "flat" / "seed1"
+    assert json.loads((run / "config.json").read_text())["budget"] == "tiny"
+    assert len((run / "metrics.csv").read_text().splitlines()) == 3 and (run / "policy.pt").is_file()
+    assert (out / "report" / "report.md").is_file()
+    assert C.BUDGETS["tiny"] == C.Budget(128, 24, 12, 6, 4, 4.0, 6) and "quick" not in C.BUDGETS
+
+
+def test_bad_input_to_quick_and_standard_is_one_line_and_writes_nothing(tmp_path, fake_evidence):
+    foreign = tmp_path / "foreign"
+    run = foreign / "runs" / "ppo" / "flat" / "seed1"
+    run.mkdir(parents=True)
+    (run / "config.json").write_text(json.dumps({"variant": "ppo", "budget": "tiny"}))
+    before = _snapshot(foreign)
+    for args, msg in ((["--quick", "--frobnicate"], "error: unrecognized arguments: --frobnicate"),
+                      (["--tiny", "--smoke"], "error: argument --smoke: not allowed with argument --tiny"),
+                      (["--quick", "--seeds", "x"], "error: argument --seeds: invalid int value: 'x'"),
+                      (["--smoke", "--eval-seed", "3"], "error: --eval-seed only go with --quick"),
+                      (["--quick", "--smoke", "--evidence", foreign], "error: " + str(run)
+                       + " holds a run with another configuration"),
+                      (["--smoke", "--out", foreign, "--no-calibrate"], "error: " + str(run)
+                       + " holds a run with another configuration"),
+                      (["--quick", "--smoke", "--evidence", tmp_path / "none"], "error: no evidence folder at "),
+                      (["--quick", "--smoke", "--evidence", fake_evidence, "--out", fake_evidence / "r"],
+                       "error: --out " + str(fake_evidence / "r") + " lies inside the evidence folder")):
+        r = _sh(*args, "--out", tmp_path / "out") if "--out" not in args else _sh(*args)
+        assert r.returncode == 2 and r.stderr.startswith(msg) and r.stderr.count("\n") == 1, (args, r.stderr)
+        assert "Traceback" not in r.stderr
+    assert not (tmp_path / "out").exists() and not (fake_evidence / "r").exists()
+    assert _snapshot(foreign) == before

@@ -1,0 +1,213 @@
+"""`bash reproduce.sh --quick`: serve the committed evidence in minutes, with no
+training beyond a provenance check.
+
+Paper section
+-------------
+Sec. 4.1 (the protocol, the periodic clean evaluations) and Sec. 4.2 (the
+metrics). The plan of runs is `reproduce.PLANS` (the evidence set is
+`reproduce.EVIDENCE`); the report is `report.py`'s.
+
+What it does, and the choices
+-----------------------------
+1. The report from the committed logs: `report.build_report` of
+   EVIDENCE/runs (default: the repository's evidence/), written to OUT/report
+   (default OUT: results/quick), never into the evidence folder.
+2. A fresh evaluation of every committed final policy (policy.pt), with a new
+   evaluation seed (FRESH_EVAL_SEED; the periodic evaluations use
+   `evaluate.EVAL_SEED`) in the same clean conditions (`evaluate.evaluate_policy`:
+   deterministic mean action, the fixed commands, no curriculum, noise,
+   pushes or randomisation) and the run's own episodes and seconds (8 x 20 s
+   at the standard budget), beside the committed final evaluation (the
+   eval.csv row of the policy's iteration). The seed draws the random tiles
+   (rough, stepping stones); where the tiles do not depend on it (flat) the
+   clean evaluation has nothing random left, so there the fresh numbers repeat
+   the committed ones exactly unless the code or the policy file changed.
+3. A provenance check: the first K iterations (K = 10) of one committed run
+   per variant (the plan's first run of that variant with a logged row) are
+   re-run from its config.json (`config.load_config`: the same seed, thread
+   counts and settings; `train.train(..., stop_after=K)` with the periodic
+   evaluator) into a temporary folder, and the fresh metrics.csv rows 1..K
+   are compared with the committed ones cell by cell as written (files.py's
+   format): "identical", or the largest relative difference
+   |a - b| / max(|a|, |b|) with its column and iteration (an empty cell
+   against a number counts as 1). The commit that made the run and the one
+   that re-runs it are named beside.
+* The plan says which runs to expect: one not there yet is listed "not yet
+  run" (the set is produced over several sittings), a partial one with its
+  iterations; a folder of another configuration is an error
+  (`reproduce.refresh_status`). Every number is computed before anything is
+  written; report.md is written last.
+
+References
+----------
+Gong et al., ECIM paper, Sec. 4.1-4.2 (/work/shared/paper/ecim_paper.tex).
+"""
+from __future__ import annotations
+
+import json
+import math
+import tempfile
+import time
+from pathlib import Path
+
+from . import config as C
+from .files import read_csv, write_csv
+
+FRESH_EVAL_SEED = 31415926
+"""Seed of the fresh evaluations (the environment's, i.e. the terrain's); not evaluate.EVAL_SEED."""
+FRESH_KEYS = ("reward", "distance", "vel_error", "falls", "pitch_rms", "acc_rms_si", "torque_rms_si")
+"""eval.csv columns of the fresh-evaluation table (the labels and units are report.py's)."""
+CHECK_ITERATIONS = 10
+"""Iterations re-run by the provenance check."""
+
+
+def _rel(a: str, b: str) -> float:
+    """Relative difference of two CSV cells as written (1 for a number against an empty or unreadable cell)."""
+    try:
+        x, y = float(a), float(b)
+    except ValueError:
+        return 1.0
+    if math.isnan(x) and math.isnan(y):
+        return 0.0
+    if not (math.isfinite(x) and math.isfinite(y)):
+        return 1.0 if x != y else 0.0
+    return abs(x - y) / max(abs(x), abs(y)) if x != y else 0.0
+
+
+def compare_rows(fresh: list[dict], committed: list[dict]) -> dict:
+    """Cell-by-cell comparison of two lists of CSV rows (dicts of strings, as files.read_csv gives):
+    identical, or the largest relative difference with its column, iteration and both cells."""
+    worst = dict(identical=True, rel_diff=0.0, column="", iteration="", fresh="", committed="")
+    if len(fresh) != len(committed):
+        worst.update(identical=False, rel_diff=1.0, column="(rows)", fresh=str(len(fresh)),
+                     committed=str(len(committed)))
+    for i, (f, c) in enumerate(zip(fresh, committed)):
+        for k in list(dict.fromkeys([*c, *f])):
+            a, b = f.get(k) or "", c.get(k) or ""
+            if a == b:
+                continue
+            rel = _rel(a, b) if a and b else 1.0
+            if worst["identical"] or rel > worst["rel_diff"]:
+                worst.update(identical=False, rel_diff=rel, column=k, iteration=c.get("iteration", str(i + 1)),
+                             fresh=a, committed=b)
+    return worst
+
+
+def provenance(run_dir: Path, k: int = CHECK_ITERATIONS) -> dict:
+    """(row, seconds): re-run the first k iterations of the run in run_dir (from its config.json) in a
+    temporary folder and compare its metrics.csv rows with the committed ones (`compare_rows`)."""
+    from .evaluate import make_evaluator
+    from .train import code_version, train
+    run_dir = Path(run_dir)
+    committed = read_csv(run_dir / "metrics.csv")
+    k = min(int(k), len(committed))
+    cfg = C.load_config(run_dir)
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="ecim_provenance_") as tmp:
+        tr = train(cfg, Path(tmp) / "run", progress=False, evaluator=make_evaluator(), stop_after=k)
+        write_csv(Path(tmp) / "fresh_metrics.csv", tr.rows[:k])
+        fresh = read_csv(Path(tmp) / "fresh_metrics.csv")
+    made = _load_json(run_dir / "config.json").get("code") or {}
+    now = code_version()
+    return dict(run=f"{cfg.variant}/{cfg.terrain}/seed{cfg.seed}", variant=cfg.variant, iterations=k,
+                **compare_rows(fresh, committed[:k]), made_at=_commit_text(made),
+                checked_at=_commit_text(now)), time.perf_counter() - t0
+
+
+def _load_json(path: Path) -> dict:
+    try:
+        return json.loads(Path(path).read_text())
+    except (OSError, ValueError):
+        return {}
+
+
+def _commit_text(code: dict) -> str:
+    c = code.get("commit")
+    return "unknown" if not c else c[:10] + (" (uncommitted changes)" if code.get("dirty") else "")
+
+
+def fresh_evaluation(run_dir: Path, eval_seed: int = FRESH_EVAL_SEED) -> dict:
+    """(row, seconds): the final policy of run_dir (policy.pt) evaluated with eval_seed, beside the
+    committed final evaluation (FRESH_KEYS fresh and as `<key>_committed`), and the wall time."""
+    import torch
+
+    from .evaluate import EVAL_SEED, evaluate_policy, load_policy
+    from .train import POLICY, load_checkpoint
+    if eval_seed == EVAL_SEED:
+        raise ValueError(f"--eval-seed {eval_seed} is the periodic evaluations' seed; give another")
+    run_dir = Path(run_dir)
+    ac, d = load_policy(run_dir / POLICY)
+    it = int(load_checkpoint(run_dir / POLICY).get("iteration", 0))
+    cfg = C.from_dict(d)
+    b = cfg.resolved_budget()
+    torch.set_num_threads(cfg.torch_threads)
+    t0 = time.perf_counter()
+    fresh = evaluate_policy(ac.act_inference, cfg.terrain, b.eval_episodes, b.eval_seconds, eval_seed,
+                            cfg.nthread, "cpu", cfg.env)
+    secs = time.perf_counter() - t0
+    rows = read_csv(run_dir / "eval.csv") if (run_dir / "eval.csv").is_file() else []
+    old = next((r for r in rows if r.get("iteration") == str(it)), {})
+    row = dict(run=f"{cfg.variant}/{cfg.terrain}/seed{cfg.seed}", variant=cfg.variant, terrain=cfg.terrain,
+               seed=cfg.seed, iteration=it, eval_seed=eval_seed, committed_eval_seed=EVAL_SEED,
+               episodes=b.eval_episodes, seconds=b.eval_seconds)
+    for key in FRESH_KEYS:
+        row[key] = float(fresh[key])
+        try:
+            row[f"{key}_committed"] = float(old[key])
+        except (KeyError, ValueError):
+            row[f"{key}_committed"] = math.nan
+    row["repeats_exactly"] = all(row[k] == row[f"{k}_committed"] for k in FRESH_KEYS)
+    return row, secs
+
+
+def _status_rows(plan) -> list[dict]:
+    from .reproduce import plan_of
+    optional = plan_of(plan[0].cfg.budget).optional
+    return [dict(run=r.name, variant=r.cfg.variant, terrain=r.cfg.terrain, seed=r.cfg.seed,
+                 status={"new": "not yet run"}.get(r.status, r.status), iterations=r.done,
+                 of=r.cfg.resolved_budget().iterations, optional=r.cfg.terrain in optional) for r in plan]
+
+
+def serve(plan, out=None, check_iterations: int = CHECK_ITERATIONS, eval_seed: int = FRESH_EVAL_SEED,
+          echo=print) -> Path:
+    """`reproduce.sh --quick`: report, fresh evaluations and provenance check of the runs of `plan`
+    (reproduce.make_plan, reading the evidence folder); returns report.md's path."""
+    from .report import build_report, provenance_line
+    from .report_runs import load_runs
+    from .train import POLICY
+    t_start = time.perf_counter()
+    evidence = plan[0].out.parents[3]
+    out = Path(out) if out is not None else Path("results") / "quick"
+    if out.resolve() == evidence.resolve() or evidence.resolve() in out.resolve().parents:
+        raise ValueError(f"--out {out} lies inside the evidence folder {evidence}; the report goes elsewhere")
+    if check_iterations < 0:
+        raise ValueError(f"--check-iterations must be >= 0, got {check_iterations}")
+    status = _status_rows(plan)
+    load_runs(evidence)  # a folder the report cannot read fails here, before any evaluation
+    n = {s: sum(r["status"] == s for r in status) for s in ("finished", "partial", "not yet run")}
+    echo(f"serving {evidence}: {len(plan)} runs planned: {n['finished']} finished, {n['partial']} partial, "
+         f"{n['not yet run']} not yet run")
+    fresh = []
+    for r in plan:
+        if (r.out / POLICY).is_file():
+            row, secs = fresh_evaluation(r.out, eval_seed)
+            fresh.append(row)
+            echo(f"fresh evaluation (seed {eval_seed}) {row['run']}: reward {row['reward']:.3f} (committed "
+                 f"{row['reward_committed']:.3f}), distance {row['distance']:.2f} m ({row['distance_committed']:.2f}), "
+                 f"falls {row['falls']:g} ({row['falls_committed']:g}), {secs:.1f} s")
+    checks = []
+    if check_iterations:
+        for v in dict.fromkeys(r.cfg.variant for r in plan):
+            r = next((r for r in plan if r.cfg.variant == v and r.done), None)
+            if r is None:
+                continue
+            c, secs = provenance(r.out, check_iterations)
+            checks.append(c)
+            echo(f"provenance {provenance_line(c)} ({secs:.0f} s)")
+    served = dict(status=status, fresh=fresh, provenance=checks, eval_seed=eval_seed, evidence=str(evidence),
+                  check_iterations=check_iterations)
+    md = build_report(evidence, out / "report", served=served)
+    echo(f"report: {md}")
+    echo(f"served in {time.perf_counter() - t_start:.0f} s")
+    return md
+
