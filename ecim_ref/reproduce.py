@@ -412,7 +412,7 @@ def run(args) -> int:
         return 0
     given = [f"--{k.replace('_', '-')}" for k in QUICK_ONLY if getattr(args, k, None) is not None]
     if given:
-        raise ValueError(f"{', '.join(given)} only go with --quick")
+        raise ValueError(f"{', '.join(given)}: only with --quick")
     md = reproduce(args.budget, args.variants, args.terrains, args.seeds, args.out, args.device,
                    not args.no_calibrate, not args.no_progress, nthread=args.nthread, torch_threads=args.torch_threads,
                    overrides=args.set)

@@ -93,7 +93,7 @@ def compare_rows(fresh: list[dict], committed: list[dict]) -> dict:
     return worst
 
 
-def provenance(run_dir: Path, k: int = CHECK_ITERATIONS) -> dict:
+def provenance(run_dir: Path, k: int = CHECK_ITERATIONS) -> tuple[dict, float]:
     """(row, seconds): re-run the first k iterations of the run in run_dir (from its config.json) in a
     temporary folder and compare its metrics.csv rows with the committed ones (`compare_rows`)."""
     from .evaluate import make_evaluator
@@ -126,7 +126,7 @@ def _commit_text(code: dict) -> str:
     return "unknown" if not c else c[:10] + (" (uncommitted changes)" if code.get("dirty") else "")
 
 
-def fresh_evaluation(run_dir: Path, eval_seed: int = FRESH_EVAL_SEED) -> dict:
+def fresh_evaluation(run_dir: Path, eval_seed: int = FRESH_EVAL_SEED) -> tuple[dict, float]:
     """(row, seconds): the final policy of run_dir (policy.pt) evaluated with eval_seed, beside the
     committed final evaluation (FRESH_KEYS fresh and as `<key>_committed`), and the wall time."""
     import torch
@@ -172,6 +172,7 @@ def serve(plan, out=None, check_iterations: int = CHECK_ITERATIONS, eval_seed: i
           echo=print) -> Path:
     """`reproduce.sh --quick`: report, fresh evaluations and provenance check of the runs of `plan`
     (reproduce.make_plan, reading the evidence folder); returns report.md's path."""
+    from .evaluate import EVAL_SEED
     from .report import build_report, provenance_line
     from .report_runs import load_runs
     from .train import POLICY
@@ -182,6 +183,8 @@ def serve(plan, out=None, check_iterations: int = CHECK_ITERATIONS, eval_seed: i
         raise ValueError(f"--out {out} lies inside the evidence folder {evidence}; the report goes elsewhere")
     if check_iterations < 0:
         raise ValueError(f"--check-iterations must be >= 0, got {check_iterations}")
+    if eval_seed == EVAL_SEED:
+        raise ValueError(f"--eval-seed {eval_seed} is the periodic evaluations' seed; give another")
     status = _status_rows(plan)
     load_runs(evidence)  # a folder the report cannot read fails here, before any evaluation
     n = {s: sum(r["status"] == s for r in status) for s in ("finished", "partial", "not yet run")}

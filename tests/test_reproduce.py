@@ -278,7 +278,9 @@ def test_bad_input_to_quick_and_standard_is_one_line_and_writes_nothing(tmp_path
     for args, msg in ((["--quick", "--frobnicate"], "error: unrecognized arguments: --frobnicate"),
                       (["--tiny", "--smoke"], "error: argument --smoke: not allowed with argument --tiny"),
                       (["--quick", "--seeds", "x"], "error: argument --seeds: invalid int value: 'x'"),
-                      (["--smoke", "--eval-seed", "3"], "error: --eval-seed only go with --quick"),
+                      (["--smoke", "--eval-seed", "3"], "error: --eval-seed: only with --quick"),
+                      (["--quick", "--smoke", "--evidence", fake_evidence, "--eval-seed", "20261214"],
+                       "error: --eval-seed 20261214 is the periodic evaluations' seed"),
                       (["--quick", "--smoke", "--evidence", foreign], "error: " + str(run)
                        + " holds a run with another configuration"),
                       (["--smoke", "--out", foreign, "--no-calibrate"], "error: " + str(run)
