@@ -96,9 +96,9 @@ def test_a_legacy_config_loads_with_todays_defaults_for_missing_fields(tmp_path)
     assert c == C.load_config(tmp_path / "config.json")
     assert c.env.randomize_reset is True and c.env.push_robots == C.EnvConfig().push_robots
     assert c.ppo.max_grad_norm == C.PPOConfig().max_grad_norm and c.budget == "smoke"
-    old = ROOT / "docs" / "ppo_flat_s1" / "config.json"  # a file the first landing wrote
-    if old.is_file():
-        assert C.load_config(old).variant == "ppo"
+    old = ROOT / "tests" / "data" / "legacy_config_first_landing.json"  # a file the first landing wrote
+    legacy = C.load_config(old)
+    assert legacy.variant == "ppo" and legacy.env.randomize_reset is False and legacy.ppo.actor_hidden == (512, 256, 128)
 
 
 def test_unknown_and_contradictory_keys_in_a_file_are_errors(tmp_path):

@@ -15,7 +15,7 @@ from ecim_ref import export
 from ecim_ref.evaluate import load_policy
 
 ROOT = Path(__file__).resolve().parents[1]
-POLICY = ROOT / "docs" / "ppo_flat_s1" / "policy.pt"
+POLICY = ROOT / "evidence" / "runs" / "ppo" / "flat" / "seed1" / "policy.pt"
 
 
 @pytest.fixture(scope="module")

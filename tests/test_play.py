@@ -11,7 +11,7 @@ import pytest
 from ecim_ref import play, video
 
 ROOT = Path(__file__).resolve().parents[1]
-POLICY = ROOT / "docs" / "ppo_flat_s1" / "policy.pt"
+POLICY = ROOT / "evidence" / "runs" / "ppo" / "flat" / "seed1" / "policy.pt"
 
 
 def test_schedule_parsing():
