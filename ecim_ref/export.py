@@ -186,13 +186,3 @@ def run(args) -> int:
         return 2
     print(f"wrote {out} ({args.format}: obs [B, 235] -> mean action [B, 12]) and {js}")
     return 0
-
-
-def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m ecim_ref export", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
-    return run(add_arguments(p).parse_args(argv))
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -141,13 +141,3 @@ def run(args) -> int:
     print(f"wrote {r['path']}: {r['frames']} frames at {r['fps']:g} fps ({r['seconds']:g} s), {kb:.0f} kB; "
           f"distance walked {dist} m; falls {sum(r['falls'])}")
     return 0
-
-
-def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m ecim_ref play", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
-    return run(add_arguments(p).parse_args(argv))
-
-
-if __name__ == "__main__":
-    sys.exit(main())

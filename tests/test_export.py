@@ -12,6 +12,7 @@ import pytest
 import torch
 
 from ecim_ref import export
+from ecim_ref.__main__ import main as cli
 from ecim_ref.evaluate import load_policy
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -105,10 +106,10 @@ def test_json_layout_matches_the_environments_observation():
 
 
 def test_cli_export_and_errors(tmp_path, capsys):
-    assert export.main([str(POLICY), "--format", "torchscript", "--out", str(tmp_path / "p.ts")]) == 0
+    assert cli(["export", str(POLICY), "--format", "torchscript", "--out", str(tmp_path / "p.ts")]) == 0
     assert (tmp_path / "p.ts").is_file() and (tmp_path / "p.ts.json").is_file()
     assert "wrote" in capsys.readouterr().out
-    assert export.main([str(tmp_path / "missing.pt"), "--out", str(tmp_path / "x.ts")]) == 2
+    assert cli(["export", str(tmp_path / "missing.pt"), "--out", str(tmp_path / "x.ts")]) == 2
     assert "error:" in capsys.readouterr().err
     with pytest.raises(SystemExit):
-        export.main([str(POLICY), "--format", "tflite", "--out", str(tmp_path / "x")])
+        cli(["export", str(POLICY), "--format", "tflite", "--out", str(tmp_path / "x")])
