@@ -293,3 +293,14 @@ def test_bad_input_to_quick_and_standard_is_one_line_and_writes_nothing(tmp_path
         assert "Traceback" not in r.stderr
     assert not (tmp_path / "out").exists() and not (fake_evidence / "r").exists()
     assert _snapshot(foreign) == before
+
+
+def test_the_committed_evidence_belongs_to_the_standard_plan():
+    """Every run committed under evidence/ is a run of reproduce.EVIDENCE with its configuration
+    (make_plan raises on a folder of another configuration), so --quick can serve it."""
+    from ecim_ref.reproduce import EVIDENCE_DIR
+    if not (EVIDENCE_DIR / "runs").is_dir():
+        pytest.skip("no evidence committed yet")
+    plan = make_plan("standard", out=EVIDENCE_DIR)
+    found = {p.parent for p in (EVIDENCE_DIR / "runs").glob("*/*/seed*/config.json")}
+    assert found and found <= {r.out for r in plan}
