@@ -21,9 +21,8 @@ import sys
 import traceback
 from pathlib import Path
 
-GL_HINT = ("offscreen rendering needs EGL or OSMesa; on Debian/Ubuntu: `apt-get install -y libegl1 libgl1-mesa-dri` "
-           "(EGL, the default), or `apt-get install -y libosmesa6` and run with MUJOCO_GL=osmesa")
-"""The one line printed when no GL backend loads (video.py raises, run() prints it)."""
+from .gl import GL_HINT
+
 
 
 def _command(text: str) -> tuple:

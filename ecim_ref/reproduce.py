@@ -408,7 +408,8 @@ def run(args) -> int:
         plan = make_plan(args.budget, args.variants, args.terrains, args.seeds, evidence, args.device,
                          args.nthread, args.torch_threads, args.set)
         S.serve(plan, args.out, S.CHECK_ITERATIONS if args.check_iterations is None else args.check_iterations,
-                S.FRESH_EVAL_SEED if args.eval_seed is None else args.eval_seed)
+                S.FRESH_EVAL_SEED if args.eval_seed is None else args.eval_seed,
+                optional=plan_of(args.budget).optional)
         return 0
     given = [f"--{k.replace('_', '-')}" for k in QUICK_ONLY if getattr(args, k, None) is not None]
     if given:

@@ -160,18 +160,17 @@ def fresh_evaluation(run_dir: Path, eval_seed: int = FRESH_EVAL_SEED) -> tuple[d
     return row, secs
 
 
-def _status_rows(plan) -> list[dict]:
-    from .reproduce import plan_of
-    optional = plan_of(plan[0].cfg.budget).optional
+def _status_rows(plan, optional=()) -> list[dict]:
     return [dict(run=r.name, variant=r.cfg.variant, terrain=r.cfg.terrain, seed=r.cfg.seed,
                  status={"new": "not yet run"}.get(r.status, r.status), iterations=r.done,
                  of=r.cfg.resolved_budget().iterations, optional=r.cfg.terrain in optional) for r in plan]
 
 
 def serve(plan, out=None, check_iterations: int = CHECK_ITERATIONS, eval_seed: int = FRESH_EVAL_SEED,
-          echo=print) -> Path:
+          echo=print, optional=()) -> Path:
     """`reproduce.sh --quick`: report, fresh evaluations and provenance check of the runs of `plan`
-    (reproduce.make_plan, reading the evidence folder); returns report.md's path."""
+    (reproduce.make_plan, reading the evidence folder); returns report.md's path. `optional`: the
+    plan's optional terrains (reproduce.Plan.optional), marked so in the status table."""
     from .evaluate import EVAL_SEED
     from .report import build_report, provenance_line
     from .report_runs import load_runs
@@ -185,7 +184,7 @@ def serve(plan, out=None, check_iterations: int = CHECK_ITERATIONS, eval_seed: i
         raise ValueError(f"--check-iterations must be >= 0, got {check_iterations}")
     if eval_seed == EVAL_SEED:
         raise ValueError(f"--eval-seed {eval_seed} is the periodic evaluations' seed; give another")
-    status = _status_rows(plan)
+    status = _status_rows(plan, optional)
     load_runs(evidence)  # a folder the report cannot read fails here, before any evaluation
     n = {s: sum(r["status"] == s for r in status) for s in ("finished", "partial", "not yet run")}
     echo(f"serving {evidence}: {len(plan)} runs planned: {n['finished']} finished, {n['partial']} partial, "

@@ -31,7 +31,7 @@ import mujoco  # loads the MUJOCO_GL backend, when one is named; play.run report
 import numpy as np
 import torch
 
-from .play import GL_HINT  # one line, defined where it is printed
+from .gl import GL_HINT  # the one line of how to install a GL backend
 
 VIDEO_HINT = "MP4 needs imageio and imageio-ffmpeg: pip install 'ecim_ref[video]' (or write a .gif: needs only Pillow)"
 GIF_HINT = "GIF needs Pillow: pip install pillow (or pip install 'ecim_ref[video]')"
