@@ -258,6 +258,10 @@ EVAL_OFF = dict(curriculum=False, add_noise=False, push_robots=False, randomize_
                 randomize_base_mass=False, randomize_reset=False)
 """EnvConfig fields that every evaluation sets: no curriculum, noise, pushes or randomisation."""
 
+ENGINES = ("auto", "batch", "warp")
+"""Physics engines by name (engine.py's, and "auto": warp on a CUDA device, else batch); checked by validate
+(not a CHOICES entry: the engine is an execution setting, like the device)."""
+
 VARIANTS = ("ppo", "ecim", "ecim_minus_aecpom", "ecim_minus_mcrf", "ecim_minus_imdeem")
 """The five variants the paper compares (Sec. 4.4)."""
 
@@ -301,6 +305,8 @@ class TrainConfig:
     """torch intra-op threads."""
     device: str = "cpu"
     """torch device ("cpu", "cuda", ...)."""
+    engine: str = "auto"
+    """physics engine: "auto" (warp on a CUDA device, else batch), "batch" (mujoco.batch, CPU) or "warp" (MuJoCo Warp on the device; the gpu extra)."""
     env: EnvConfig = field(default_factory=EnvConfig)
     """environment configuration."""
     ppo: PPOConfig = field(default_factory=PPOConfig)
@@ -657,6 +663,10 @@ def validate(cfg: TrainConfig) -> TrainConfig:
             raise ValueError(f"{name} must be {what}, got {value(name)!r}")
     if not re.fullmatch(r"cpu|cuda(:\d+)?|mps", cfg.device):
         raise ValueError(f"device must be cpu, cuda, cuda:N or mps, got {cfg.device!r}")
+    if cfg.engine not in ENGINES:
+        raise ValueError(f"unknown engine {cfg.engine!r}; valid: {', '.join(ENGINES)}")
+    if cfg.engine == "warp" and cfg.device == "mps":
+        raise ValueError("engine warp runs on cpu (Warp's CPU device) or cuda, not on device mps")
     for name in ("ppo.actor_hidden", "ppo.critic_hidden"):
         sizes = value(name)
         if not sizes or min(sizes) < 1:

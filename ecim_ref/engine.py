@@ -19,6 +19,9 @@ The interface (`Engine`)
   model values (domain randomisation);
 - `state_dict()` / `load_state_dict()`: everything a bit-exact resume needs.
 
+`WarpEngine` (engine_warp.py, imported only by `make_engine("warp", ...)`)
+implements it over MuJoCo Warp, on a CUDA device or Warp's CPU device.
+
 `BatchEngine` implements it over `mujoco.batch.Batch` (MuJoCo 4, CPU): the
 state tensors are zero-copy torch views of the arrays the batch binds, so the
 task's writes reach the simulation without a copy, and the batch is
@@ -151,8 +154,24 @@ class BatchEngine(Engine):
         self.expected_time[:] = sd["expected_time"]
 
 
-def make_engine(name: str, model: mujoco.MjModel, num_envs: int, nthread: int = 2, device="cpu") -> Engine:
-    """The engine called `name` ("batch": mujoco.batch on the CPU)."""
+ENGINES = ("batch", "warp")
+"""Every engine by name: "batch" (mujoco.batch, CPU), "warp" (engine_warp.py: MuJoCo Warp, CUDA or Warp's CPU)."""
+
+
+def resolve_engine(name: str, device="cpu") -> str:
+    """The engine that `name` means on `device`: "auto" is "warp" on a CUDA device, else "batch"."""
+    if name == "auto":
+        return "warp" if torch.device(device).type == "cuda" else "batch"
+    if name not in ENGINES:
+        raise ValueError(f"unknown engine {name!r}; valid: auto, {', '.join(ENGINES)}")
+    return name
+
+
+def make_engine(name: str, model: mujoco.MjModel, num_envs: int, nthread: int = 2, device="cpu", **kw) -> Engine:
+    """The engine called `name` ("batch": mujoco.batch on the CPU; "warp": MuJoCo Warp on `device`,
+    imported only here, a missing extra a one-line ValueError; "auto": resolve_engine's choice)."""
+    name = resolve_engine(name, device)
     if name == "batch":
-        return BatchEngine(model, num_envs, nthread, device)
-    raise ValueError(f"unknown engine {name!r}; valid: batch")
+        return BatchEngine(model, num_envs, nthread, device, **kw)
+    from .engine_warp import WarpEngine  # lazy: warp is imported only when asked for
+    return WarpEngine(model, num_envs, nthread, device, **kw)

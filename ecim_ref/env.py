@@ -51,7 +51,7 @@ import torch
 from . import task
 from . import terrain as terrain_mod
 from .config import EnvConfig
-from .engine import make_engine
+from .engine import make_engine, resolve_engine
 from .task import (NOISE_SCALES, NUM_ACTIONS, NUM_OBS, NUM_PROPRIO, NUM_SCAN, OBS_SCALES, OBS_SLICES,  # noqa: F401
                    roll_pitch_yaw, quat_to_mat, wrap_angle)
 
@@ -95,7 +95,7 @@ class AnymalEnv:
     """
 
     def __init__(self, terrain: str = "flat", num_envs: int = 1024, seed: int = 0, nthread: int = 2,
-                 device: str | torch.device = "cpu", cfg: EnvConfig | None = None, engine: str = "batch",
+                 device: str | torch.device = "cpu", cfg: EnvConfig | None = None, engine: str = "auto",
                  record_substeps: bool = False):
         if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
@@ -106,6 +106,7 @@ class AnymalEnv:
         self.terrain = terrain_mod.make_terrain(terrain, num_rows=cfg.num_rows, num_cols=cfg.num_cols,
                                                 tile_size=cfg.tile_size, seed=seed)
         self.model = load_model(self.terrain, cfg)
+        engine = resolve_engine(engine, device)  # "auto": warp on a CUDA device, else batch
         self.engine = make_engine(engine, self.model, self.num_envs, nthread, "cpu" if engine == "batch" else device)
         self.sim_device, self.record_substeps = self.engine.device, bool(record_substeps)
         self.dt = cfg.sim_dt * cfg.decimation

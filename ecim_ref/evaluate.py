@@ -49,7 +49,7 @@ SUBSTEP_KEYS = ("torques", "joint_acc", "base_lin_acc")
 
 
 def rollout(policy, terrain: str, commands, seconds: float, seed: int, nthread: int = 2,
-            device="cpu", env_cfg: EnvConfig | None = None, levels=None) -> dict:
+            device="cpu", env_cfg: EnvConfig | None = None, levels=None, engine: str = "auto") -> dict:
     """Run `policy(obs) -> actions` with one fixed command per robot, every
     training randomisation off (`config.EVAL_OFF`).
 
@@ -62,7 +62,7 @@ def rollout(policy, terrain: str, commands, seconds: float, seed: int, nthread: 
     commands = np.asarray(commands, dtype=np.float64).reshape(-1, 3)
     cfg = dataclasses.replace(env_cfg or EnvConfig(), **EVAL_OFF)
     env = AnymalEnv(terrain, len(commands), seed=seed, nthread=nthread, device=device, cfg=cfg,
-                    record_substeps=True)
+                    record_substeps=True, engine=engine)
     n = env.num_envs
     env.set_levels((np.arange(n) * cfg.num_rows) // n if levels is None else levels)
     env.set_commands(commands)
@@ -100,10 +100,10 @@ def rollout(policy, terrain: str, commands, seconds: float, seed: int, nthread: 
 
 
 def evaluate_policy(policy, terrain: str, num_episodes: int, seconds: float, seed: int, nthread: int = 2,
-                    device="cpu", env_cfg: EnvConfig | None = None) -> dict:
+                    device="cpu", env_cfg: EnvConfig | None = None, engine: str = "auto") -> dict:
     """The Sec. 4.2 metrics over `num_episodes` fixed-command evaluation episodes (means)."""
     cmds = [DEFAULT_COMMANDS[i % len(DEFAULT_COMMANDS)] for i in range(num_episodes)]
-    r = rollout(policy, terrain, cmds, seconds, seed, nthread, device, env_cfg)
+    r = rollout(policy, terrain, cmds, seconds, seed, nthread, device, env_cfg, engine=engine)
     per_robot = []
     for e in range(num_episodes):
         arrays = {k: r[k][:, e] for k in ("torques", "joint_acc", "base_ang_vel", "base_lin_acc")}
@@ -127,7 +127,7 @@ def make_evaluator(out_dir=None):
         was_training = ac.training
         ac.eval()
         row = evaluate_policy(ac.act_inference, cfg.terrain, b.eval_episodes, b.eval_seconds,
-                              EVAL_SEED, cfg.nthread, trainer.device, cfg.env)
+                              EVAL_SEED, cfg.nthread, trainer.device, cfg.env, engine=cfg.engine)
         ac.train(was_training)
         return {"iteration": trainer.iteration, "env_steps": trainer.env_steps, **row}
 
@@ -146,13 +146,14 @@ def load_policy(path):
     return ac, cfg
 
 
-def evaluate_checkpoint(path, terrain, commands, seconds, robots=1, seed=0, nthread=2) -> list[dict]:
+def evaluate_checkpoint(path, terrain, commands, seconds, robots=1, seed=0, nthread=2, device="cpu",
+                        engine: str = "auto") -> list[dict]:
     """Distance, velocity error and falls of a checkpoint's policy, per command."""
     ac, cfg = load_policy(path)
     env_cfg = C.from_dict(cfg).env
     terrain = terrain or cfg["terrain"]
     cmds = [list(c) for c in commands for _ in range(robots)]
-    r = rollout(ac.act_inference, terrain, cmds, seconds, seed, nthread, "cpu", env_cfg)
+    r = rollout(ac.act_inference, terrain, cmds, seconds, seed, nthread, device, env_cfg, engine=engine)
     out = []
     for i, c in enumerate(commands):
         sl = slice(i * robots, (i + 1) * robots)

@@ -59,6 +59,10 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("--camera-elevation", type=float, default=-18.0)
     p.add_argument("--no-label", action="store_true", help="no time / command text in the frames")
     p.add_argument("--nthread", type=int, default=1)
+    p.add_argument("--device", default="cpu", help="torch device of the task and policy (default cpu)")
+    p.add_argument("--engine", default="auto", choices=("auto", "batch", "warp"),
+                   help="physics engine: batch (mujoco.batch, CPU), warp (MuJoCo Warp on --device; "
+                        "pip install -e '.[gpu]'), auto (default: warp on a CUDA device, else batch)")
     p.add_argument("--no-progress", action="store_true")
     return p
 
@@ -86,7 +90,9 @@ def play(args) -> dict:
     else:
         base = [((0.0, tuple(c)),) for c in (args.command or [(1.0, 0.0, 0.0)])]
     schedules = [s for s in base for _ in range(args.robots)]
-    env = AnymalEnv(terrain, len(schedules), seed=args.seed, nthread=args.nthread, device="cpu", cfg=env_cfg)
+    env = AnymalEnv(terrain, len(schedules), seed=args.seed, nthread=args.nthread, device=args.device, cfg=env_cfg,
+                    engine=args.engine)
+    ac = ac.to(env.device)
     if args.level:
         _set_level(env, args.level)
     std = gen = None

@@ -94,7 +94,7 @@ class Trainer:
         self.device = torch.device(cfg.device)
         s = seeds(cfg.seed)
         self.env = AnymalEnv(cfg.terrain, self.budget.num_envs, seed=s["env"], nthread=cfg.nthread,
-                             device=self.device, cfg=cfg.env)
+                             device=self.device, cfg=cfg.env, engine=cfg.engine)
         torch.manual_seed(s["init"])
         p = cfg.ppo
         self.ac = ActorCritic(NUM_OBS, NUM_ACTIONS, p.actor_hidden, p.critic_hidden, p.init_std).to(self.device)

@@ -409,7 +409,7 @@ def write_training_clip(trainer, path, seconds=4.0, command=(1.0, 0.0, 0.0), wid
     cfg = trainer.cfg
     env_cfg = dataclasses.replace(cfg.env, **EVAL_OFF)
     env = AnymalEnv(cfg.terrain, 1, seed=trainer.eval_seed if hasattr(trainer, "eval_seed") else 0,
-                    nthread=1, device=trainer.device, cfg=env_cfg)
+                    nthread=1, device=trainer.device, cfg=env_cfg, engine=cfg.engine)
     ac = trainer.ac
     was_training = ac.training
     ac.eval()
