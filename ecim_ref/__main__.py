@@ -30,6 +30,14 @@ def _floats(text: str) -> list[float]:
     return vals
 
 
+def _engine_arguments(p) -> None:
+    """--device and --engine of the commands that build an environment without a TrainConfig."""
+    p.add_argument("--device", default="cpu", help="torch device of the task and policy (default cpu)")
+    p.add_argument("--engine", default="auto", choices=("auto", "batch", "warp"),
+                   help="physics engine: batch (mujoco.batch, CPU), warp (MuJoCo Warp on --device; "
+                        "pip install -e '.[gpu]'), auto (default: warp on a CUDA device, else batch)")
+
+
 # Adapters: the commands whose working module has no command line of its own.
 # Each has the interface of a command module: add_arguments(parser), run(args) -> int.
 
@@ -37,7 +45,7 @@ class Train:
     """`train`: one run of train.train, its configuration from config.py's fields."""
 
     SHORTHANDS = ("variant", "terrain", "budget", "seed", "num_envs", "iterations", "nthread", "torch_threads",
-                  "device")
+                  "device", "engine")
 
     @staticmethod
     def add_arguments(p) -> None:
@@ -79,13 +87,14 @@ class Evaluate:
         e.add_argument("--robots", type=int, default=1, help="robots per command")
         e.add_argument("--seed", type=int, default=0)
         e.add_argument("--nthread", type=int, default=TrainConfig().nthread)
+        _engine_arguments(e)
         e.add_argument("--json", type=Path, help="also write the results here")
 
     @staticmethod
     def run(args) -> int:
         from .evaluate import evaluate_checkpoint
         res = evaluate_checkpoint(args.checkpoint, args.terrain, args.command or [[1.0, 0.0, 0.0]], args.seconds,
-                                  args.robots, args.seed, args.nthread)
+                                  args.robots, args.seed, args.nthread, args.device, args.engine)
         for r in res:
             print(f"command vx={r['command'][0]:+.2f} vy={r['command'][1]:+.2f} yaw={r['command'][2]:+.2f}: "
                   f"distance {r['distance']:.2f} m in {args.seconds:g} s, mean |v - v_cmd| {r['vel_error']:.3f} m/s, "
@@ -110,20 +119,25 @@ class Bench:
         b.add_argument("--iterations", type=int, default=3, help="iterations timed (train)")
         b.add_argument("--budget", default=TrainConfig().budget)
         b.add_argument("--variants", default="ppo,ecim")
+        _engine_arguments(b)
 
     @staticmethod
     def run(args) -> int:
         from . import bench
+        from .engine import resolve_engine
+        engine = resolve_engine(args.engine, args.device)
         if args.what == "env":
-            r = bench.bench_env(args.terrain, args.num_envs, args.nthread, args.steps)
-            print(f"terrain {r['terrain']}  N={r['num_envs']}  T={r['nthread']}  decimation={r['decimation']}")
+            r = bench.bench_env(args.terrain, args.num_envs, args.nthread, args.steps, device=args.device,
+                                engine=engine)
+            print(f"terrain {r['terrain']}  N={r['num_envs']}  engine {r['engine']} on {r['device']}  "
+                  f"T={r['nthread']}  decimation={r['decimation']}")
             print(f"  environment : {r['env_steps_per_s']:10.0f} policy steps/s")
-            print(f"  raw Batch   : {r['raw_policy_steps_per_s']:10.0f} policy steps/s "
-                  f"({r['raw_physics_steps_per_s']:.0f} physics steps/s)")
+            print(f"  raw {'Batch' if engine == 'batch' else 'engine'}  : {r['raw_policy_steps_per_s']:10.0f} "
+                  f"policy steps/s ({r['raw_physics_steps_per_s']:.0f} physics steps/s)")
             print(f"  ratio env/raw: {r['ratio']:.3f}")
         else:
             rows = bench.bench_train(args.variants.split(","), args.terrain, args.budget, args.iterations,
-                                     args.nthread, 2, args.num_envs)
+                                     args.nthread, 2, args.num_envs, device=args.device, engine=engine)
             print("| variant | N x steps | collect s/it | learn s/it | total s/it | ratio to PPO |")
             print("|---|---|---|---|---|---|")
             for r in rows:
@@ -166,8 +180,10 @@ class Report:
 
     @staticmethod
     def add_arguments(r) -> None:
-        r.add_argument("results", type=Path, help="a folder holding runs/<variant>/<terrain>/seed<k>/")
-        r.add_argument("--out", type=Path, help="default: RESULTS/report")
+        r.add_argument("results", type=Path, nargs="+",
+                       help="a folder holding runs/<variant>/<terrain>/seed<k>/; several are merged into one "
+                            "report (a run in two of them is an error)")
+        r.add_argument("--out", type=Path, help="default: RESULTS/report (required with several folders)")
         r.add_argument("--r-star-fraction", type=float, default=0.9, help="R* = this x the best final return")
         r.add_argument("--final-fraction", type=float, default=0.1, help="final value = mean of the evaluations in this last share of iterations")
         r.add_argument("--window", type=int, default=0, help="K of eq. (22), in evaluations; 0: 1")
@@ -175,7 +191,8 @@ class Report:
     @staticmethod
     def run(args) -> int:
         from .report import build_report
-        print(build_report(args.results, args.out, args.r_star_fraction, args.final_fraction, args.window or None))
+        results = args.results[0] if len(args.results) == 1 else args.results
+        print(build_report(results, args.out, args.r_star_fraction, args.final_fraction, args.window or None))
         return 0
 
 

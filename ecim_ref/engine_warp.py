@@ -312,12 +312,22 @@ class WarpEngine(Engine):
         with self._OnDevice(self):
             self._mjw.set_const(self.m, self.d)
 
+    def _sync(self) -> None:
+        """Wait for torch's and Warp's pending work on the device (before host reads and after host writes)."""
+        if self._cuda:
+            torch.cuda.synchronize(self.device)
+            self._wp.synchronize_device(self.wp_device)
+
     def state_dict(self) -> dict:
+        """The CPU engine's keys, as float64 numpy arrays (so a checkpoint reads the same on either engine)."""
+        self._sync()
         sd = {k: getattr(self.d, k).numpy().astype(np.float64) for k in self._STATE}
         sd["expected_time"] = sd["time"].copy()
         return sd
 
     def load_state_dict(self, sd: dict) -> None:
+        self._sync()
         for k in self._STATE:
             a = getattr(self.d, k)
             a.assign(np.asarray(sd[k], dtype=np.float32).reshape(a.shape))
+        self._sync()

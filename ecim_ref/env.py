@@ -135,7 +135,7 @@ class AnymalEnv:
         if cfg.curriculum:
             top = min(cfg.max_init_terrain_level, cfg.num_rows - 1) + 1
             self.levels = torch.randint(0, top, (n,), generator=self.rng).to(dev)
-        self._origins_table = torch.as_tensor(self.terrain.origins, dtype=f64, device=dev)
+        self._origins_table = torch.tensor(self.terrain.origins, dtype=f64, device=dev)  # a copy (float32 on warp)
         self.origins = self._origins_table[self.levels, self.cols].clone()
         self.commands, self.fixed_commands = z(n, 4), None
         self.actions, self.last_actions = z(n, NUM_ACTIONS), z(n, NUM_ACTIONS)

@@ -1,5 +1,5 @@
-"""`python -m ecim_ref report RESULTS_DIR`: the paper's Tables 2-9 and Figs. 5-9
-from the run directories that `reproduce` writes, beside the paper's numbers,
+"""`python -m ecim_ref report RESULTS_DIR [RESULTS_DIR ...]`: the paper's Tables 2-9 and Figs. 5-9
+from the run directories that `reproduce` writes (several results directories merged into one), beside the paper's numbers,
 with 95 % bootstrap intervals over seeds, paired differences and verdicts.
 
 Paper section
@@ -325,12 +325,16 @@ def build_report(results_dir, out_dir=None, r_star_fraction: float = A.R_STAR_FR
                  final_fraction: float = A.FINAL_FRACTION, k_window: int | None = None, n_boot: int = 2000,
                  served: dict | None = None) -> Path:
     """Write OUT/report.md, OUT/tables/*.csv and OUT/figures/*.png (default OUT =
-    RESULTS_DIR/report); everything is computed before anything is written, each
+    RESULTS_DIR/report; `results_dir` may be a list of directories, merged by
+    report_runs.load_runs, which then needs `out_dir`); everything is computed before anything is written, each
     file is written atomically and report.md last. `served`: serve.serve's fresh
     evaluations and provenance checks, rendered by `served_sections`. Returns
     report.md's path."""
-    a = A.analyse(load_runs(results_dir), r_star_fraction, final_fraction, k_window, n_boot)
-    out = Path(out_dir) if out_dir is not None else Path(results_dir) / "report"
+    dirs = list(results_dir) if isinstance(results_dir, (list, tuple)) else [results_dir]
+    if out_dir is None and len(dirs) > 1:
+        raise ValueError("a report of several results directories needs --out")
+    a = A.analyse(load_runs(dirs), r_star_fraction, final_fraction, k_window, n_boot)
+    out = Path(out_dir) if out_dir is not None else Path(dirs[0]) / "report"
     claim_rows, diffs = claims(a), A.differences(a)
     figs = figures(a)
     csvs = tables(a, claim_rows, diffs)

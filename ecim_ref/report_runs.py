@@ -28,6 +28,10 @@ What the paper leaves open and what we chose
   config.PAPER_TERRAINS, first, then the others of config.TERRAINS) and seed,
   so tables do not depend on the file system's order.
 * Every error is a ValueError with the path in its one-line message.
+* Several results directories (runs of one grid spread over machines,
+  `reproduce.sh --plan`) are read as one: every run of every directory, the
+  checks above over all of them; the same variant, terrain and seed in two
+  directories is an error naming both, never a silent choice.
 
 References
 ----------
@@ -118,7 +122,14 @@ def load_run(run_dir, variant: str | None = None, terrain: str | None = None, se
 
 
 def load_runs(results_dir) -> list[Run]:
-    """Every run under RESULTS_DIR/runs that has logged at least one iteration."""
+    """Every run under RESULTS_DIR/runs that has logged at least one iteration; `results_dir`
+    may also be a list of directories, whose runs are merged (a run in two of them is an error)."""
+    if isinstance(results_dir, (list, tuple)):
+        if not results_dir:
+            raise ValueError("no results directory given")
+        if len(results_dir) > 1:
+            return _merge([(Path(d), load_runs(d)) for d in results_dir])
+        results_dir = results_dir[0]
     root = Path(results_dir)
     if not root.is_dir():
         raise ValueError(f"no results directory at {root}")
@@ -144,7 +155,26 @@ def load_runs(results_dir) -> list[Run]:
     if not any(r.evals for r in runs):
         raise ValueError(f"no run under {base} has an eval.csv; the report needs the periodic evaluations "
                          "(train without --no-eval)")
+    return _checked(runs, str(base))
+
+
+def _checked(runs: list[Run], where: str) -> list[Run]:
+    """The runs in report order, if they share one budget."""
     budgets = {(r.budget["num_envs"], r.budget["num_steps"], r.budget["iterations"]) for r in runs}
     if len(budgets) > 1:
-        raise ValueError(f"runs under {base} use different budgets {sorted(budgets)}; report one budget at a time")
+        raise ValueError(f"runs under {where} use different budgets {sorted(budgets)}; report one budget at a time")
     return sorted(runs, key=lambda r: (VARIANTS.index(r.variant), ORDER.index(r.terrain), r.seed))
+
+
+def _merge(loaded: list[tuple[Path, list[Run]]]) -> list[Run]:
+    """The runs of several results directories as one list; a run found twice is an error."""
+    seen, runs = {}, []
+    for root, rs in loaded:
+        for r in rs:
+            key = (r.variant, r.terrain, r.seed)
+            if key in seen:
+                raise ValueError(f"run {r.variant}/{r.terrain}/seed{r.seed} is in both {seen[key]} and {root}; "
+                                 "keep it in one results directory")
+            seen[key] = root
+            runs.append(r)
+    return _checked(runs, " and ".join(str(root) for root, _ in loaded))

@@ -43,6 +43,18 @@ What the paper leaves open and what we chose
   a run of another configuration) is one line `error: ...` on stderr and exit
   status 2 (`main`, which reproduce.sh calls), raised before anything is
   written.
+* Beyond one machine: `--plan` trains nothing and prints the plan as one
+  shell command per line (`plan_commands`): `python -m ecim_ref train` with
+  the run's variant, terrain, seed, budget, threads, device, engine and
+  `--set` settings, `--out OUT/runs/<variant>/<terrain>/seed<k> --resume`.
+  Each line is a resumable run of its own folder with the very configuration
+  this plan checks (refresh_status finds it finished), so GNU parallel, a
+  Slurm job array or submitit can spread the lines over machines or GPUs;
+  `python -m ecim_ref report DIR1 DIR2 ... --out R` merges the results
+  directories afterwards.
+* `--engine` (batch, warp, auto: warp with a CUDA `--device`) is an
+  execution key like the device: a run trained on one engine is the same run
+  of the plan on the other (EXEC_KEYS), never bit-identical to it.
 
 References
 ----------
@@ -95,7 +107,7 @@ PLANS = {
 }
 """The plan of each budget (threads 1 for smoke's 8 robots: more threads only cost there, and on a
 busy 2-core machine they made smoke iterations ten times slower)."""
-EXEC_KEYS = ("device", "nthread", "torch_threads", "code")
+EXEC_KEYS = ("device", "engine", "nthread", "torch_threads", "code")
 """config.json keys that do not make a run another run."""
 
 
@@ -177,7 +189,7 @@ def plan_of(budget: str) -> Plan:
 
 def make_plan(budget: str = "standard", variants=None, terrains=None, seeds: int | None = None, out=None,
               device: str | None = None, nthread: int | None = None, torch_threads: int | None = None,
-              overrides=()) -> list[PlannedRun]:
+              overrides=(), engine: str | None = None) -> list[PlannedRun]:
     """The runs of a budget's plan (PLANS), with their status read from OUT/runs,
     ordered terrain, seed, variant. `variants` / `terrains` pick from the plan;
     `overrides` are config.apply_overrides' NAME=VALUE settings, applied to every
@@ -189,6 +201,7 @@ def make_plan(budget: str = "standard", variants=None, terrains=None, seeds: int
     seeds = plan.seeds if seeds is None else int(seeds)
     nthread, torch_threads = nthread or plan.threads, torch_threads or plan.threads
     device = device or C.TrainConfig().device
+    engine = engine or C.TrainConfig().engine
     if seeds < 1:
         raise ValueError(f"--seeds must be at least 1, got {seeds}")
     out = Path(out) if out is not None else Path("results") / budget
@@ -204,13 +217,35 @@ def make_plan(budget: str = "standard", variants=None, terrains=None, seeds: int
                 if v not in plan.runs.get(t, plan_variants):
                     continue
                 cfg = C.TrainConfig(variant=v, terrain=t, seed=s, budget=budget, device=device, nthread=nthread,
-                                    torch_threads=torch_threads, ecim=C.variant_config(v))
+                                    torch_threads=torch_threads, engine=engine, ecim=C.variant_config(v))
                 cfg = C.validate(C.apply_overrides(cfg, overrides, ppo_skips_ecim=True))
                 runs.append(PlannedRun(cfg, out / "runs" / v / t / f"seed{s}"))
     if not runs:
         raise ValueError(f"the {budget} plan has no run of variant {', '.join(variants)} on terrain "
                          f"{', '.join(terrains)}")
     return [refresh_status(r) for r in runs]
+
+
+def _is_ecim(name: str) -> bool:
+    return name == "ecim" or name.startswith("ecim.")
+
+
+def plan_commands(plan: list[PlannedRun], settings=(), python: str = "python") -> list[str]:
+    """One shell command per run of the plan (`--plan`): `train` with the run's configuration and
+    `--out <run folder> --resume`; `settings` are the plan's and the user's --set (ecim.* only for
+    the ECIM variants, as make_plan applies them)."""
+    import shlex
+    lines = []
+    for r in plan:
+        c = r.cfg
+        sets = [s for s in settings if c.variant != "ppo" or not _is_ecim(s.partition("=")[0].strip())]
+        argv = [python, "-m", "ecim_ref", "train", "--variant", c.variant, "--terrain", c.terrain,
+                "--seed", str(c.seed), "--budget", c.budget, "--nthread", str(c.nthread),
+                "--torch-threads", str(c.torch_threads), "--device", c.device, "--engine", c.engine]
+        argv += [a for s in sets for a in ("--set", s)]
+        argv += ["--no-progress", "--out", str(r.out), "--resume"]
+        lines.append(shlex.join(argv))
+    return lines
 
 
 def describe(plan: list[PlannedRun]) -> str:
@@ -324,10 +359,10 @@ def reproduce(budget: str = "standard", variants=None, terrains=None, seeds: int
               device: str | None = None, calibration: bool = True, progress: bool = True,
               stop_after_runs: int | None = None, stop_after_iterations: int | None = None,
               nthread: int | None = None, torch_threads: int | None = None, echo=print,
-              overrides=()) -> Path | None:
+              overrides=(), engine: str | None = None) -> Path | None:
     """Plan, calibrate, train and report; the path of report.md (None if stopped early)."""
     from .report import build_report
-    plan = make_plan(budget, variants, terrains, seeds, out, device, nthread, torch_threads, overrides)
+    plan = make_plan(budget, variants, terrains, seeds, out, device, nthread, torch_threads, overrides, engine)
     settings = [*plan_of(budget).overrides, *overrides]
     if settings:
         echo(f"settings (--set): {' '.join(settings)}")
@@ -366,6 +401,13 @@ def add_arguments(p) -> None:
     p.add_argument("--terrains", default=None, help="comma-separated, from the plan's (default: all of them)")
     p.add_argument("--variants", default=None, help="comma-separated, from the plan's (default: all of them)")
     p.add_argument("--device", default=None, help=f"torch device (default: {C.TrainConfig().device})")
+    p.add_argument("--engine", default=None, choices=C.ENGINES,
+                   help="physics engine: batch (mujoco.batch, CPU), warp (MuJoCo Warp on --device; pip install "
+                        "-e '.[gpu]'), auto (default: warp on a CUDA device, else batch)")
+    p.add_argument("--plan", action="store_true",
+                   help="train nothing: print the plan as one resumable `python -m ecim_ref train ... --out DIR "
+                        "--resume` command per line (for GNU parallel, a Slurm job array, submitit); then "
+                        "`python -m ecim_ref report DIR1 DIR2 ... --out R` merges the results folders")
     p.add_argument("--out", type=Path, default=None, help="default: results/<budget>; results/quick with --quick")
     p.add_argument("--evidence", type=Path, default=None,
                    help="with --quick: the folder holding runs/ (default: evidence/ for the standard plan, else "
@@ -400,13 +442,24 @@ QUICK_ONLY = ("evidence", "check_iterations", "eval_seed")
 def run(args) -> int:
     """`python -m ecim_ref reproduce`: 0 when the plan is complete and reported (or served, with
     --quick), 1 if stopped early."""
+    if args.plan:
+        if args.quick:
+            raise ValueError("--plan and --quick: choose one")
+        given = [f"--{k.replace('_', '-')}" for k in QUICK_ONLY if getattr(args, k, None) is not None]
+        if given:
+            raise ValueError(f"{', '.join(given)}: only with --quick")
+        plan = make_plan(args.budget, args.variants, args.terrains, args.seeds, args.out, args.device,
+                         args.nthread, args.torch_threads, args.set, args.engine)
+        for line in plan_commands(plan, [*plan_of(args.budget).overrides, *args.set]):
+            print(line)
+        return 0
     if args.quick:
         from . import serve as S
         evidence = args.evidence or (EVIDENCE_DIR if args.budget == "standard" else Path("results") / args.budget)
         if not Path(evidence).is_dir():
             raise ValueError(f"no evidence folder at {evidence} (give --evidence DIR)")
         plan = make_plan(args.budget, args.variants, args.terrains, args.seeds, evidence, args.device,
-                         args.nthread, args.torch_threads, args.set)
+                         args.nthread, args.torch_threads, args.set, args.engine)
         S.serve(plan, args.out, S.CHECK_ITERATIONS if args.check_iterations is None else args.check_iterations,
                 S.FRESH_EVAL_SEED if args.eval_seed is None else args.eval_seed,
                 optional=plan_of(args.budget).optional)
@@ -416,7 +469,7 @@ def run(args) -> int:
         raise ValueError(f"{', '.join(given)}: only with --quick")
     md = reproduce(args.budget, args.variants, args.terrains, args.seeds, args.out, args.device,
                    not args.no_calibrate, not args.no_progress, nthread=args.nthread, torch_threads=args.torch_threads,
-                   overrides=args.set)
+                   overrides=args.set, engine=args.engine)
     return 0 if md is not None else 1
 
 

@@ -1,0 +1,152 @@
+#!/usr/bin/env bash
+# The GPU check of issue 13, prepared for a session that has a GPU machine (at most 8 minutes there):
+# env steps/s of the MuJoCo Warp engine at 1024, 4096 and 8192 robots on flat and rough (kernels
+# compiled once per terrain, then timed), the CPU engine beside it for reference, then PPO on flat
+# ground at 4096 robots for the minutes that remain, its learning curve written under $OUT.
+#
+#   bash scripts/gpu_check.sh --prepare     here (pip reaches PyPI): the wheels the GPU machine lacks
+#                                           (mujoco, mujoco-core, mujoco-warp, warp-lang for CPython 3.12),
+#                                           as a tar cut into parts of 48 MiB under .whl/ (git-ignored)
+#   bash scripts/gpu_check.sh               there: reassembles .whl/part-*, installs them into /tmp/site,
+#                                           runs the check; every figure is printed and written to $OUT
+#
+# The machine reaches no registry and a call carries at most 64 MiB, and warp-lang alone is a 149 MB
+# wheel, so the parts travel in successive calls to one warm machine (it keeps ignored files between
+# calls; it goes back after about 30 s idle, so make the calls back to back):
+#   run(command="true", carry=[".whl/part-00"]); run(command="true", carry=[".whl/part-01"]); ...
+#   run(command="bash scripts/gpu_check.sh", carry=[".whl/part-03"], timeout_s=540)
+# (--prepare prints the calls for the parts it made). Settings for a dry run elsewhere (e.g. on Warp's
+# CPU device): GPU_CHECK_DEVICE=cpu GPU_CHECK_SIZES=2,4 GPU_CHECK_TRAIN_ENVS=4 GPU_CHECK_BUDGET=smoke
+# GPU_CHECK_SECONDS=100 GPU_CHECK_TRAIN_RESERVE=30 ECIM_PY=.venv/bin/python OUT=/tmp/gpu_check bash scripts/gpu_check.sh
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$ROOT"
+
+if [ "${1:-}" = "--prepare" ]; then
+    PY="${ECIM_PY:-$ROOT/.venv/bin/python}"
+    mkdir -p .git/info .whl/dl
+    grep -qx '/.whl/' .git/info/exclude 2>/dev/null || echo '/.whl/' >> .git/info/exclude
+    "$PY" -m pip download -q --no-deps --only-binary=:all: --python-version 3.12 --implementation cp \
+        --platform manylinux_2_28_x86_64 --platform manylinux_2_27_x86_64 --platform manylinux_2_17_x86_64 \
+        --platform manylinux2014_x86_64 -d .whl/dl \
+        mujoco==4.0.1 mujoco-core==4.0.1 mujoco-warp==4.0.0 warp-lang==1.19.0
+    rm -f .whl/part-*
+    tar -C .whl/dl -cf - . | split -b 48M -d - .whl/part-
+    ls -l .whl/part-*
+    parts=(.whl/part-*)
+    echo "device calls, back to back:"
+    for ((i = 0; i < ${#parts[@]} - 1; i++)); do echo "  run(command=\"true\", carry=[\"${parts[$i]}\"])"; done
+    echo "  run(command=\"bash scripts/gpu_check.sh\", carry=[\"${parts[-1]}\"], timeout_s=540)"
+    exit 0
+fi
+
+START=$(date +%s)
+export PYTHONUNBUFFERED=1
+OUT="${OUT:-$ROOT/results/gpu_check}"
+mkdir -p "$OUT"
+if compgen -G ".whl/part-*" >/dev/null; then
+    rm -rf /tmp/ecim_wheels && mkdir -p /tmp/ecim_wheels
+    cat .whl/part-* | tar -C /tmp/ecim_wheels -xf -
+    python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade --target /tmp/site \
+        /tmp/ecim_wheels/*.whl
+    export PYTHONPATH="/tmp/site:$ROOT${PYTHONPATH:+:$PYTHONPATH}"
+fi
+PY="${ECIM_PY:-python3}"
+command -v nvidia-smi >/dev/null && nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader
+# the whole check ends within 8 minutes of START (the install included)
+export GPU_CHECK_DEADLINE=$((START + ${GPU_CHECK_SECONDS:-470}))
+"$PY" - "$OUT" <<'EOF' 2>&1 | tee "$OUT/gpu_check.log"
+import csv, os, sys, time
+from pathlib import Path
+
+import torch
+
+from ecim_ref import bench
+from ecim_ref import config as C
+from ecim_ref.env import AnymalEnv
+from ecim_ref.evaluate import make_evaluator
+from ecim_ref.files import write_csv
+from ecim_ref.train import Trainer
+
+out = Path(sys.argv[1])
+deadline = float(os.environ["GPU_CHECK_DEADLINE"])
+device = os.environ.get("GPU_CHECK_DEVICE", "cuda")
+sizes = [int(s) for s in os.environ.get("GPU_CHECK_SIZES", "1024,4096,8192").split(",")]
+train_envs = int(os.environ.get("GPU_CHECK_TRAIN_ENVS", "4096"))
+reserve = float(os.environ.get("GPU_CHECK_TRAIN_RESERVE", "200"))  # seconds kept for the training
+left = lambda: deadline - time.time()  # noqa: E731
+import mujoco_warp, warp
+print(f"torch {torch.__version__}, warp {warp.__version__}, mujoco_warp {mujoco_warp.__version__}, device {device}"
+      + (f" ({torch.cuda.get_device_name()})" if device == "cuda" else ""), flush=True)
+
+# 1. env steps/s: compile once per terrain (a small environment's first steps), then time each size
+rows = []
+for terrain in ("flat", "rough"):
+    t0 = time.perf_counter()
+    env = AnymalEnv(terrain, sizes[0], seed=0, device=device, engine="warp")
+    env.reset()
+    for _ in range(3):  # eager (compiles), graph capture, replay
+        env.step(torch.zeros(sizes[0], 12, device=device))
+    compile_s = time.perf_counter() - t0
+    e = env.engine
+    print(f"{terrain}: kernels compiled and graph captured in {compile_s:.1f} s (nconmax {e.nconmax}, njmax "
+          f"{e.njmax}, CUDA graph {'on' if e._use_graph else 'off'})", flush=True)
+    del env
+    for n in sizes:
+        if left() < reserve:
+            print(f"  {terrain} N={n}: skipped (time)", flush=True)
+            continue
+        r = bench.bench_env(terrain, n, 2, steps=100, warmup=5, chunks=5, device=device, engine="warp")
+        r["compile_s"] = compile_s
+        rows.append(r)
+        print(f"  {terrain} N={n}: environment {r['env_steps_per_s']:,.0f} env steps/s, raw engine "
+              f"{r['raw_physics_steps_per_s']:,.0f} physics steps/s ({r['raw_policy_steps_per_s']:,.0f} policy "
+              f"steps/s), env/raw {r['ratio']:.2f}", flush=True)
+        if device == "cuda":
+            torch.cuda.empty_cache()
+if left() > reserve + 20:  # the CPU engine of the same machine, for reference (its 16 cores at most)
+    th = min(16, os.cpu_count() or 1)
+    r = bench.bench_env("flat", 1024, th, steps=50, warmup=5, chunks=5, device="cpu", engine="batch")
+    r["compile_s"] = 0.0
+    rows.append(r)
+    print(f"  flat N=1024 batch engine, {th} threads: environment {r['env_steps_per_s']:,.0f} env steps/s, "
+          f"raw {r['raw_physics_steps_per_s']:,.0f} physics steps/s", flush=True)
+write_csv(out / "bench.csv", rows)
+
+# 2. PPO on flat ground at train_envs robots, 24 steps per iteration, the paper's network, until the deadline
+run = Path("/tmp/gpu_check_ppo_flat")
+budget = os.environ.get("GPU_CHECK_BUDGET", "standard")  # its evaluation: 8 episodes of 20 s
+cfg = C.validate(C.TrainConfig(variant="ppo", terrain="flat", budget=budget, seed=1, num_envs=train_envs,
+                               iterations=100000, device=device, engine="warp"))
+t0 = time.perf_counter()
+tr = Trainer(cfg, run)
+tr.write_config()
+evaluate, eval_s, it_s = make_evaluator(), 30.0, 5.0
+print(f"training ppo on flat, {train_envs} robots x 24 steps (setup {time.perf_counter() - t0:.1f} s)", flush=True)
+while tr.iteration == 0 or left() > eval_s + it_s + 20:
+    row = tr.iterate()
+    it_s = tr.timing[-1]["collect_s"] + tr.timing[-1]["learn_s"]
+    if tr.iteration % 25 == 0 or tr.iteration == 1:
+        t1 = time.perf_counter()
+        tr.evals.append(evaluate(tr))
+        eval_s = time.perf_counter() - t1
+        ev = tr.evals[-1]
+        print(f"  it {tr.iteration}: {tr.env_steps / 1e6:.1f}M steps, return {row.get('mean_return', float('nan')):.2f}, "
+              f"eval reward {ev['reward']:.3f}, distance {ev['distance']:.2f} m, {it_s:.2f} s/it "
+              f"({tr.timing[-1]['total_steps_per_s']:,.0f} steps/s), eval {eval_s:.1f} s", flush=True)
+if not tr.evals or tr.evals[-1]["iteration"] != tr.iteration:
+    tr.evals.append(evaluate(tr))
+tr.save()
+tr.save_policy()
+dest = out / "ppo_flat"
+dest.mkdir(parents=True, exist_ok=True)
+for name in ("config.json", "metrics.csv", "eval.csv", "timing.csv", "policy.pt"):
+    (dest / name).write_bytes((run / name).read_bytes())
+from ecim_ref.plot import plot_run
+plot_run(dest, dest / "learning_curve.png", f"PPO, flat, {train_envs} robots, warp engine on {device}")
+ev = tr.evals[-1]
+print(f"done: {tr.iteration} iterations, {tr.env_steps:,} env steps in {sum(t['collect_s'] + t['learn_s'] for t in tr.timing):.0f} s "
+      f"of training; last evaluation: reward {ev['reward']:.3f}, distance {ev['distance']:.2f} m, falls {ev['falls']}",
+      flush=True)
+EOF
+echo "gpu_check: $(( $(date +%s) - START )) s; files under $OUT"

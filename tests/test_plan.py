@@ -1,0 +1,61 @@
+"""`reproduce.sh --plan` (one resumable train command per run) and `report DIR1 DIR2` (merged results)."""
+
+import shlex
+import subprocess
+import sys
+
+import pytest
+
+from conftest import ROOT
+from ecim_ref.__main__ import main as cli
+from ecim_ref.reproduce import main as reproduce_main
+from ecim_ref.reproduce import make_plan
+
+
+def _plan(capsys, *args) -> list[str]:
+    assert reproduce_main(["--plan", *args]) == 0
+    out = capsys.readouterr().out
+    return [line for line in out.splitlines() if line.strip()]
+
+
+def test_the_plan_is_one_command_per_run_with_its_settings(capsys, tmp_path):
+    lines = _plan(capsys, "--paper", "--terrains", "flat,rough", "--seeds", "2", "--device", "cuda",
+                  "--set", "ecim.beta_max=0.02", "--set", "env.command_ranges=-1,1;-1,1;-1,1;-3,3",
+                  "--out", str(tmp_path / "r"))
+    assert len(lines) == 2 * 2 * 5  # terrains x seeds x variants
+    argv = [shlex.split(line) for line in lines]
+    outs = [a[a.index("--out") + 1] for a in argv]
+    assert len(set(outs)) == len(outs) and all(a[-1] == "--resume" and a[:4] == ["python", "-m", "ecim_ref", "train"]
+                                               for a in argv)
+    assert str(tmp_path / "r" / "runs" / "ecim" / "rough" / "seed2") in outs
+    for a in argv:
+        assert a[a.index("--device") + 1] == "cuda" and a[a.index("--engine") + 1] == "auto"
+        assert "env.command_ranges=-1,1;-1,1;-1,1;-3,3" in a  # quoted for the shell, one argument
+        assert ("ecim.beta_max=0.02" in a) == (a[a.index("--variant") + 1] != "ppo")  # ecim.* for ECIM only
+    assert not (tmp_path / "r").exists()  # planning writes nothing
+
+
+@pytest.mark.mujoco
+def test_two_planned_runs_in_two_directories_merge_into_one_report(capsys, tmp_path):
+    dirs = {"ppo": tmp_path / "machine1", "ecim": tmp_path / "machine2"}
+    for variant, out in dirs.items():
+        (line,) = _plan(capsys, "--smoke", "--variants", variant, "--terrains", "flat", "--out", str(out))
+        argv = shlex.split(line)
+        argv[0] = sys.executable
+        r = subprocess.run(argv, cwd=ROOT, capture_output=True, text=True, timeout=600)
+        assert r.returncode == 0, r.stderr[-2000:]
+        (run,) = make_plan("smoke", [variant], ["flat"], out=out)  # the plan's own configuration check
+        assert run.status == "finished" and run.out == out / "runs" / variant / "flat" / "seed1"
+        r = subprocess.run(argv, cwd=ROOT, capture_output=True, text=True, timeout=600)  # again: resumes, no-op
+        assert r.returncode == 0 and "done: 3 iterations" in r.stdout, r.stderr[-2000:]
+    report = tmp_path / "merged"
+    assert cli(["report", str(dirs["ppo"]), str(dirs["ecim"]), "--out", str(report)]) == 0
+    md = (report / "report.md").read_text()
+    per_run = (report / "tables" / "per_run.csv").read_text()
+    assert "ppo" in per_run and "ecim" in per_run and "2 runs" in md
+    capsys.readouterr()
+    assert cli(["report", str(dirs["ppo"]), str(dirs["ppo"]), "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err
+    assert "ppo/flat/seed1 is in both" in err and len(err.strip().splitlines()) == 1
+    assert cli(["report", str(dirs["ppo"]), str(dirs["ecim"])]) == 2
+    assert "needs --out" in capsys.readouterr().err and not (tmp_path / "x").exists()
