@@ -3,7 +3,10 @@
 #   bash reproduce.sh --quick      serve the committed evidence (evidence/) in minutes: the report, a fresh
 #                                  evaluation of every final policy, a provenance re-run; no training
 #   bash reproduce.sh [--standard | --tiny | --paper | --smoke] [--seeds N] [--terrains a,b]
-#                     [--variants a,b] [--device D] [--out DIR] [--no-calibrate] [--set NAME=VALUE]
+#                     [--variants a,b] [--device D] [--engine batch|warp|auto] [--out DIR] [--no-calibrate]
+#                     [--set NAME=VALUE]
+#   bash reproduce.sh --plan [--paper ...]   print the plan as one resumable `python -m ecim_ref train ...
+#                                  --out DIR --resume` per line, train nothing (GNU parallel, Slurm job arrays)
 # --standard (the default) re-creates the evidence set; OUT defaults to results/<budget>
 # (results/quick with --quick). Interrupt at will: the same command resumes. Bad input: one
 # line `error: ...`, exit 2. The first run sets up ./.venv (scripts/setup_venv.sh).

@@ -1,13 +1,13 @@
 """The physics-engine seam over MuJoCo Warp: N ANYmal simulations on a GPU (or on Warp's CPU device).
 
-Paper section: Sec. 4.1 (the paper trains 2048-4096 robots in Isaac Gym on
-one GPU). `WarpEngine` implements engine.py's `Engine` over `mujoco_warp`
+Paper section: Sec. 4.1 (the paper trains 2048 robots at a time in Isaac Gym
+on a GPU). `WarpEngine` implements engine.py's `Engine` over `mujoco_warp`
 (MJWarp, MuJoCo's own GPU engine, `pip install -e '.[gpu]'`), so env.py's
 task code runs unchanged where the state lives. Nothing imports warp unless
 `make_engine("warp", ...)` is called.
 
-How it maps the seam
---------------------
+How it maps the seam (engine.Engine's interface, by duck typing: see WarpEngine)
+--------------------------------------------------------------------------------
 - One `mjw.Model` and one `mjw.Data` with nworld = N; `qpos`, `qvel`, `ctrl`,
   `actuator_force`, `sensordata` are `wp.to_torch` views of the Data arrays
   (no copies; float32, MJWarp's precision).
@@ -31,7 +31,9 @@ How it maps the seam
   ordered against torch's current stream by events both ways.
 - Unstable worlds: a NaN/inf in qpos or qvel, or an overflow that made
   MJWarp drop constraint rows (nefc > njmax, njmax_nnz) or contacts
-  (broadphase, narrowphase, height-field or CCD buffers). The CPU engine
+  (broadphase, narrowphase or CCD buffers); a height-field pair with more
+  than 50 prisms in contact is not flagged (CPU MuJoCo caps a pair's
+  contacts at 50 as well). The CPU engine
   flags the same cases (MuJoCo resets a world whose arena is full or whose
   state went bad); the task resets only those robots. MJWarp never resets a
   world by itself, so a NaN stays in that row until the task resets it.
@@ -52,8 +54,8 @@ ground) at a 6 x 4 grid of points over the height field (one point on a
 plane), 40 steps each;
 the largest contact and constraint counts seen, times `MARGIN` (2), are the
 sizes, at least `MIN_NCONMAX` = 32 contacts and `MIN_NJMAX` = 160 rows (the
-whole robot on the ground at once). Measured on the default terrains (largest
-contacts / rows -> nconmax / njmax): flat 4 / 28 -> 32 / 160; slope, rough,
+whole robot on the ground at once). Measured on the default terrains, terrain
+seed 0 (largest contacts / rows -> nconmax / njmax): flat 4 / 28 -> 32 / 160; slope, rough,
 stairs_up 36 / 156 -> 72 / 312; stairs_down 41 / 176 -> 82 / 352;
 slope_down 42 / 180 -> 84 / 360; stepping_stones 109 / 448 -> 218 / 896 (a
 fallen base across stone edges). `nconmax=` / `njmax=` override them.
@@ -64,10 +66,10 @@ Warp's CPU device runs each kernel's threads in order, so two runs there are
 bit-identical (tested). On a GPU, MJWarp's default uses floating-point
 atomics and unordered contact lists: runs are not bit-reproducible.
 `deterministic=True` sets MJWarp's `opt.deterministic = DeterminismType.ALL`
-(ordered contacts, canonical constraint rows, invariant atomics), which
-MJWarp documents as run-to-run deterministic at some cost; it is untested
-here (no GPU was available), and torch's own CUDA kernels are not made
-deterministic by it.
+(ordered contacts, canonical constraint rows, invariant atomics), whose
+run-to-run determinism MJWarp's own tests check; it costs speed, runs here on
+Warp's CPU device, is untested on a GPU (none was available), and does not
+make torch's own CUDA kernels deterministic.
 
 References: MuJoCo Warp documentation and source (`mujoco_warp` 4.0:
 `put_model(batch_sizes=...)`, `make_data`, `set_const`, `OverflowType`,
@@ -83,8 +85,6 @@ import warnings
 import mujoco
 import numpy as np
 import torch
-
-from .engine import Engine
 
 MARGIN = 2.0
 """Buffer sizes = MARGIN x the largest contact / constraint counts of the probe."""
@@ -147,8 +147,13 @@ def probe_sizes(model: mujoco.MjModel, steps: int = 40, grid=(6, 4)) -> dict:
     return dict(ncon=int(ncon), nefc=int(nefc), points=len(points))
 
 
-class WarpEngine(Engine):
-    """`Engine` over `mujoco_warp`: N worlds of one model on a CUDA device or Warp's CPU device."""
+class WarpEngine:
+    """engine.py's `Engine` over `mujoco_warp`: N worlds of one model on a CUDA device or Warp's CPU device.
+
+    It implements every attribute and method of `engine.Engine` without subclassing it:
+    `engine.make_engine` imports this module, and the package has no import cycle
+    (tests/test_import_graph.py); tests/test_engine_warp.py checks the interface name by name.
+    """
 
     _STATE = ("time", "qpos", "qvel", "act", "qacc_warmstart", "ctrl")
     _STRUCTURAL = ("NEFC", "NJMAX_NNZ", "BROADPHASE", "NARROWPHASE", "CCD")

@@ -59,6 +59,19 @@ def _pair(terrain, **kw):
     return b, w
 
 
+def test_the_warp_engine_has_the_seams_interface(warp):
+    import inspect
+    from ecim_ref.engine import Engine
+    from ecim_ref.engine_warp import WarpEngine
+    for name, f in vars(Engine).items():
+        if callable(f) and not name.startswith("_"):
+            got = list(inspect.signature(getattr(WarpEngine, name)).parameters)
+            assert got == list(inspect.signature(f).parameters), name
+    w = AnymalEnv("flat", 2, seed=0, engine="warp", device="cpu").engine
+    for name in Engine.__annotations__:
+        assert hasattr(w, name), name
+
+
 def test_a_missing_extra_is_a_one_line_error(monkeypatch):
     monkeypatch.setitem(sys.modules, "warp", None)  # import warp raises ImportError
     monkeypatch.setitem(sys.modules, "mujoco_warp", None)
