@@ -49,7 +49,7 @@ class Train:
 
     @staticmethod
     def add_arguments(p) -> None:
-        from .config import add_cli_arguments
+        from .settings import add_cli_arguments
         add_cli_arguments(p, Train.SHORTHANDS)
         p.add_argument("--out", required=True, type=Path)
         p.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
@@ -60,7 +60,7 @@ class Train:
 
     @staticmethod
     def run(args) -> int:
-        from .config import config_from_args
+        from .settings import config_from_args
         cfg = config_from_args(args, Train.SHORTHANDS)  # validated before torch and MuJoCo load
         from .evaluate import make_evaluator
         from .train import train

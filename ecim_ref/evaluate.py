@@ -29,7 +29,7 @@ import dataclasses
 import numpy as np
 import torch
 
-from . import config as C
+from . import settings as S
 from . import metrics
 from .config import EVAL_OFF, EnvConfig
 from .env import NUM_ACTIONS, NUM_OBS, AnymalEnv
@@ -136,10 +136,10 @@ def make_evaluator(out_dir=None):
 
 def load_policy(path):
     """(actor_critic in eval mode, the run's config dict) of a checkpoint or slim policy.pt;
-    the dict loads into the dataclasses with `config.from_dict`."""
+    the dict loads into the dataclasses with `settings.from_dict`."""
     ck = load_checkpoint(path)
     cfg = ck["config"]
-    p = C.from_dict(cfg).ppo
+    p = S.from_dict(cfg).ppo
     ac = ActorCritic(NUM_OBS, NUM_ACTIONS, p.actor_hidden, p.critic_hidden, p.init_std)
     ac.load_state_dict(ck["ac"])
     ac.eval()
@@ -150,7 +150,7 @@ def evaluate_checkpoint(path, terrain, commands, seconds, robots=1, seed=0, nthr
                         engine: str = "auto") -> list[dict]:
     """Distance, velocity error and falls of a checkpoint's policy, per command."""
     ac, cfg = load_policy(path)
-    env_cfg = C.from_dict(cfg).env
+    env_cfg = S.from_dict(cfg).env
     terrain = terrain or cfg["terrain"]
     cmds = [list(c) for c in commands for _ in range(robots)]
     r = rollout(ac.act_inference, terrain, cmds, seconds, seed, nthread, device, env_cfg, engine=engine)

@@ -72,6 +72,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from . import config as C
+from . import settings as S
 
 PAPER_TERRAINS = C.PAPER_TERRAINS  # the one definition lives in config.py
 
@@ -192,7 +193,7 @@ def make_plan(budget: str = "standard", variants=None, terrains=None, seeds: int
               overrides=(), engine: str | None = None) -> list[PlannedRun]:
     """The runs of a budget's plan (PLANS), with their status read from OUT/runs,
     ordered terrain, seed, variant. `variants` / `terrains` pick from the plan;
-    `overrides` are config.apply_overrides' NAME=VALUE settings, applied to every
+    `overrides` are settings.apply_overrides' NAME=VALUE settings, applied to every
     run after the plan's own (`ecim.*` to the ECIM variants only)."""
     plan = plan_of(budget)
     plan_variants = [v for v in C.VARIANTS if any(v in vs for vs in plan.runs.values())]
@@ -218,7 +219,7 @@ def make_plan(budget: str = "standard", variants=None, terrains=None, seeds: int
                     continue
                 cfg = C.TrainConfig(variant=v, terrain=t, seed=s, budget=budget, device=device, nthread=nthread,
                                     torch_threads=torch_threads, engine=engine, ecim=C.variant_config(v))
-                cfg = C.validate(C.apply_overrides(cfg, overrides, ppo_skips_ecim=True))
+                cfg = S.validate(S.apply_overrides(cfg, overrides, ppo_skips_ecim=True))
                 runs.append(PlannedRun(cfg, out / "runs" / v / t / f"seed{s}"))
     if not runs:
         raise ValueError(f"the {budget} plan has no run of variant {', '.join(variants)} on terrain "
@@ -431,7 +432,7 @@ class _HelpConfig(argparse.Action):
         super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kw)
 
     def __call__(self, parser, namespace, values, option_string=None):
-        print(C.help_config())
+        print(S.help_config())
         parser.exit()
 
 

@@ -24,7 +24,7 @@ What it does, and the choices
    the committed ones exactly unless the code or the policy file changed.
 3. A provenance check: the first K iterations (K = 10) of one committed run
    per variant (the plan's first run of that variant with a logged row) are
-   re-run from its config.json (`config.load_config`: the same seed, thread
+   re-run from its config.json (`settings.load_config`: the same seed, thread
    counts and settings; `train.train(..., stop_after=K)` with the periodic
    evaluator) into a temporary folder, and the fresh metrics.csv rows 1..K
    are compared with the committed ones cell by cell as written (files.py's
@@ -50,7 +50,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from . import config as C
+from . import settings as S
 from .files import read_csv, write_csv
 
 FRESH_EVAL_SEED = 31415926
@@ -101,7 +101,7 @@ def provenance(run_dir: Path, k: int = CHECK_ITERATIONS) -> tuple[dict, float]:
     run_dir = Path(run_dir)
     committed = read_csv(run_dir / "metrics.csv")
     k = min(int(k), len(committed))
-    cfg = C.load_config(run_dir)
+    cfg = S.load_config(run_dir)
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="ecim_provenance_") as tmp:
         tr = train(cfg, Path(tmp) / "run", progress=False, evaluator=make_evaluator(), stop_after=k)
@@ -138,7 +138,7 @@ def fresh_evaluation(run_dir: Path, eval_seed: int = FRESH_EVAL_SEED) -> tuple[d
     run_dir = Path(run_dir)
     ac, d = load_policy(run_dir / POLICY)
     it = int(load_checkpoint(run_dir / POLICY).get("iteration", 0))
-    cfg = C.from_dict(d)
+    cfg = S.from_dict(d)
     b = cfg.resolved_budget()
     torch.set_num_threads(cfg.torch_threads)
     t0 = time.perf_counter()

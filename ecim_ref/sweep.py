@@ -36,6 +36,7 @@ import re
 from pathlib import Path
 
 from . import config as C
+from . import settings as S
 from .analysis import final_training_value, final_value
 from .report_runs import load_run
 
@@ -58,7 +59,7 @@ def _field(name: str) -> str:
     if name in SCALED:
         return ""
     full = ALIASES.get(name, name)
-    if full not in C.field_names():
+    if full not in S.field_names():
         raise ValueError(f"bad --grid name {name!r}: use a configuration field (--help-config) or one of "
                          f"{', '.join([*ALIASES, *SCALED])}")
     return full
@@ -74,9 +75,9 @@ def parse_grid(items: list[str]) -> dict:
         if not sep or not name or not vals.strip():
             raise ValueError(f"bad --grid {it!r}: use NAME=V1,V2,... (e.g. ecim.beta_max=0.01,0.02)")
         full = _field(name)
-        tp = C.field_type(full) if full else float
+        tp = S.field_type(full) if full else float
         sep = "|" if getattr(tp, "__origin__", None) is tuple else ","
-        grid[name] = [C.parse_value(full or name, v, tp) for v in vals.split(sep)]
+        grid[name] = [S.parse_value(full or name, v, tp) for v in vals.split(sep)]
     return grid or dict(DEFAULT_GRID)
 
 
@@ -94,23 +95,23 @@ def point_overrides(base: C.TrainConfig, point: dict) -> list[str]:
                 raise ValueError(f"--grid {name}: cannot scale from {SCALED[name][0]} = 0")
             out += [f"ecim.{f}={getattr(ecim, f) * v / ref!r}" for f in fields]
         else:
-            out.append(f"{_field(name)}={C.format_value(v)}")
+            out.append(f"{_field(name)}={S.format_value(v)}")
     return out
 
 
 def point_config(base: C.TrainConfig, point: dict) -> C.TrainConfig:
     """The validated TrainConfig of one grid point (its ECIM configuration filled in)."""
-    cfg = C.apply_overrides(base, point_overrides(base, point))
+    cfg = S.apply_overrides(base, point_overrides(base, point))
     if cfg.ecim is None and cfg.variant != "ppo":
         cfg.ecim = C.variant_config(cfg.variant)
-    return C.validate(cfg)
+    return S.validate(cfg)
 
 
 def point_key(point: dict) -> str:
     """The run folder name of a point, e.g. beta_max0.02_lambda_T0.01."""
     shorts = [n.split(".")[-1] for n in point]
     names = shorts if len(set(shorts)) == len(shorts) else list(point)
-    return "_".join(n + re.sub(r"[^\w.+-]", "-", C.format_value(v)) for n, v in zip(names, point.values()))
+    return "_".join(n + re.sub(r"[^\w.+-]", "-", S.format_value(v)) for n, v in zip(names, point.values()))
 
 
 def final_evaluation(run_dir: Path) -> dict:
@@ -148,7 +149,7 @@ def _check_folder(cfg: C.TrainConfig, run_dir: Path) -> None:
     """ValueError if run_dir holds a run of another configuration."""
     if not (run_dir / "config.json").is_file():
         return
-    found = C.load_config(run_dir)
+    found = S.load_config(run_dir)
     same = {f: getattr(cfg, f) for f in EXEC_FIELDS}
     if dataclasses.replace(found, **same) != cfg:
         raise ValueError(f"{run_dir} holds a run with another configuration; use another --out or remove it")
@@ -158,7 +159,7 @@ def run_sweep(args) -> list[dict]:
     grid = parse_grid(args.grid)
     names = list(grid)
     points = [dict(zip(names, vals)) for vals in itertools.product(*(grid[n] for n in names))]
-    base = C.config_from_args(args, SHORTHANDS, BASE)
+    base = S.config_from_args(args, SHORTHANDS, BASE)
     cfgs = [point_config(base, p) for p in points]  # every point checked before any training
     out = Path(args.out)
     for p, cfg in zip(points, cfgs):
@@ -174,7 +175,7 @@ def run_sweep(args) -> list[dict]:
         train(cfg, run_dir, resume=True, progress=not args.no_progress, evaluator=make_evaluator(run_dir))
         rows.append({"point": key, **point, **final_evaluation(run_dir), **final_training(run_dir)})
     ranked = rank(rows)
-    write_csv(out / "sweep.csv", [{k: C.format_value(v) if isinstance(v, tuple) else v for k, v in r.items()}
+    write_csv(out / "sweep.csv", [{k: S.format_value(v) if isinstance(v, tuple) else v for k, v in r.items()}
                                   for r in ranked])
     cols = ("eval reward", "pitch RMS (rad)", "joint acc RMS (rad/s^2)", "acc RMS (m/s^2)", "torque RMS (N m)",
             *TRAINING_COLUMNS.values())
@@ -186,7 +187,7 @@ def run_sweep(args) -> list[dict]:
              "step, and the training return for reference.", "",
              "| rank | " + " | ".join([*names, *cols]) + " |", "|---" * (len(names) + len(cols) + 1) + "|"]
     for r in ranked:
-        vals = [C.format_value(r[n]) for n in names]
+        vals = [S.format_value(r[n]) for n in names]
         vals += [f"{r[k]:.4f}" if k == "reward" else f"{r[k]:.3g}" for k in (*EVAL_COLUMNS, *TRAINING_COLUMNS)]
         lines.append(f"| {r['rank']} | " + " | ".join(vals) + " |")
     atomic_write_text(out / "sweep.md", "\n".join(lines) + "\n")
@@ -197,7 +198,7 @@ def run_sweep(args) -> list[dict]:
 
 def add_arguments(p) -> None:
     """The options of `python -m ecim_ref sweep`."""
-    C.add_cli_arguments(p, SHORTHANDS, BASE)
+    S.add_cli_arguments(p, SHORTHANDS, BASE)
     p.add_argument("--grid", action="append", default=[], metavar="NAME=V1,V2",
                    help="a grid axis: a configuration field (ecim.beta_max=0.01,0.02; V1|V2 for a tuple field) or "
                         f"one of {', '.join([*ALIASES, *SCALED])}; repeatable (default: beta_max=0.01,0.02,0.04)")

@@ -363,7 +363,8 @@ def record(policy, env, path, seconds: float, schedules, fps: float = 25.0, widt
 
 def env_config_of(saved_cfg: dict):
     """The EnvConfig a run trained with, every training randomisation turned off (config.EVAL_OFF)."""
-    from .config import EVAL_OFF, from_dict
+    from .config import EVAL_OFF
+    from .settings import from_dict
     return dataclasses.replace(from_dict(saved_cfg).env, **EVAL_OFF)
 
 

@@ -63,6 +63,7 @@ import torch
 
 from ecim_ref import bench
 from ecim_ref import config as C
+from ecim_ref import settings as S
 from ecim_ref.env import AnymalEnv
 from ecim_ref.evaluate import make_evaluator
 from ecim_ref.files import write_csv
@@ -116,7 +117,7 @@ write_csv(out / "bench.csv", rows)
 # 2. PPO on flat ground at train_envs robots, 24 steps per iteration, the paper's network, until the deadline
 run = Path("/tmp/gpu_check_ppo_flat")
 budget = os.environ.get("GPU_CHECK_BUDGET", "standard")  # its evaluation: 8 episodes of 20 s
-cfg = C.validate(C.TrainConfig(variant="ppo", terrain="flat", budget=budget, seed=1, num_envs=train_envs,
+cfg = S.validate(C.TrainConfig(variant="ppo", terrain="flat", budget=budget, seed=1, num_envs=train_envs,
                                iterations=100000, device=device, engine="warp"))
 t0 = time.perf_counter()
 tr = Trainer(cfg, run)

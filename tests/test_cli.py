@@ -11,6 +11,7 @@ from conftest import ROOT
 
 from ecim_ref import __main__ as M
 from ecim_ref import config as C
+from ecim_ref import settings as S
 
 
 def _cli(*args, importtime=False, cwd=ROOT, timeout=300):
@@ -110,8 +111,8 @@ def test_train_with_settings_writes_them_to_a_config_that_loads_back(tmp_path):
              "--torch-threads", "1", "--no-progress", "--no-eval", "--out", out,
              *[a for s in sets for a in ("--set", s)])
     assert r.returncode == 0, r.stderr
-    want = C.validate(C.apply_overrides(C.TrainConfig(variant="ecim", budget="smoke", iterations=1, nthread=1,
+    want = S.validate(S.apply_overrides(C.TrainConfig(variant="ecim", budget="smoke", iterations=1, nthread=1,
                                                       torch_threads=1), sets))
-    assert C.load_config(out) == want
+    assert S.load_config(out) == want
     d = json.loads((out / "config.json").read_text())
     assert d["ppo"]["actor_hidden"] == [32, 16] and d["ecim"]["beta_max"] == 0.02

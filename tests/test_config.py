@@ -9,10 +9,11 @@ import pytest
 from conftest import ROOT
 
 from ecim_ref import config as C
+from ecim_ref import settings as S
 
 
 def _set(*items, cfg=None):
-    return C.apply_overrides(cfg or C.TrainConfig(), list(items))
+    return S.apply_overrides(cfg or C.TrainConfig(), list(items))
 
 
 def test_set_parses_every_annotated_type():
@@ -28,11 +29,11 @@ def test_set_parses_every_annotated_type():
     assert all(isinstance(x, float) for r in c.env.command_ranges for x in r)
     assert _set("env.noise_level=2").env.noise_level == 2.0  # an integer for a number
     full = C.TrainConfig(variant="ecim", ecim=C.ECIMConfig())
-    for name in C.field_names():  # format_value is the parser's inverse for every default
+    for name in S.field_names():  # format_value is the parser's inverse for every default
         value = full
         for part in name.split("."):
             value = getattr(value, part)
-        assert C.parse_value(name, C.format_value(value)) == value, name
+        assert S.parse_value(name, S.format_value(value)) == value, name
 
 
 @pytest.mark.parametrize("item, message", [
@@ -61,7 +62,7 @@ def test_ecim_settings_apply_to_the_variants_ecim_config():
     c = _set("ecim.tau=10", cfg=C.TrainConfig(variant="ecim"))  # ecim None: the variant's defaults, then the change
     assert c.ecim == dataclasses.replace(C.ECIMConfig(), tau=10)
     assert _set("variant=ppo", cfg=c).ecim is None
-    assert C.apply_overrides(C.TrainConfig(), ["ecim.tau=3"], ppo_skips_ecim=True) == C.TrainConfig()
+    assert S.apply_overrides(C.TrainConfig(), ["ecim.tau=3"], ppo_skips_ecim=True) == C.TrainConfig()
     base = C.TrainConfig(variant="ecim", ecim=C.ECIMConfig())
     _set("ecim.tau=3", "env.num_rows=3", cfg=base)
     assert base == C.TrainConfig(variant="ecim", ecim=C.ECIMConfig())  # overrides copy, never modify
@@ -69,14 +70,14 @@ def test_ecim_settings_apply_to_the_variants_ecim_config():
 
 @pytest.mark.parametrize("cfg", [
     C.TrainConfig(),
-    C.apply_overrides(C.TrainConfig(), ["variant=ecim", "ecim.beta_max=0.02", "ppo.actor_hidden=64,32",
+    S.apply_overrides(C.TrainConfig(), ["variant=ecim", "ecim.beta_max=0.02", "ppo.actor_hidden=64,32",
                                         "env.command_ranges=-2,2;0,0;-1,1;-3,3", "env.push_robots=false",
                                         "budget=smoke", "terrain=stairs_up"]),
     C.TrainConfig(variant="ecim_minus_imdeem", ecim=C.variant_config("ecim_minus_imdeem"), seed=4),
 ])
 def test_to_dict_from_dict_round_trip(cfg):
     d = json.loads(json.dumps(C.to_dict(cfg)))  # as config.json holds it: tuples are lists
-    back = C.from_dict(d)
+    back = S.from_dict(d)
     assert back == cfg and isinstance(back.env.command_ranges[0], tuple) and isinstance(back.env.rewards,
                                                                                           C.RewardScales)
     assert (back.ecim is None) == (cfg.ecim is None)
@@ -92,12 +93,12 @@ def test_a_legacy_config_loads_with_todays_defaults_for_missing_fields(tmp_path)
         del d["env"][k]
     del d["ppo"]["max_grad_norm"]
     (tmp_path / "config.json").write_text(json.dumps(d))
-    c = C.load_config(tmp_path)  # a run folder or the file itself
-    assert c == C.load_config(tmp_path / "config.json")
+    c = S.load_config(tmp_path)  # a run folder or the file itself
+    assert c == S.load_config(tmp_path / "config.json")
     assert c.env.randomize_reset is True and c.env.push_robots == C.EnvConfig().push_robots
     assert c.ppo.max_grad_norm == C.PPOConfig().max_grad_norm and c.budget == "smoke"
     old = ROOT / "tests" / "data" / "legacy_config_first_landing.json"  # a file the first landing wrote
-    legacy = C.load_config(old)
+    legacy = S.load_config(old)
     assert legacy.variant == "ppo" and legacy.env.randomize_reset is False and legacy.ppo.actor_hidden == (512, 256, 128)
 
 
@@ -106,24 +107,24 @@ def test_unknown_and_contradictory_keys_in_a_file_are_errors(tmp_path):
     bad = json.loads(json.dumps(d))
     bad["env"]["warp_speed"] = 1
     with pytest.raises(ValueError, match="unknown config key env.warp_speed"):
-        C.from_dict(bad)
+        S.from_dict(bad)
     bad = json.loads(json.dumps(d))
     bad["env"]["randomize"] = False
     with pytest.raises(ValueError, match="both env.randomize"):
-        C.from_dict(bad)
+        S.from_dict(bad)
     bad = json.loads(json.dumps(d))
     bad["ppo"]["actor_hidden"] = "512"
     with pytest.raises(ValueError, match="ppo.actor_hidden must be"):
-        C.from_dict(bad)
+        S.from_dict(bad)
     bad = json.loads(json.dumps(d))
     bad["env"]["curriculum"] = 1  # an int is not a bool
     with pytest.raises(ValueError, match="env.curriculum must be true/false"):
-        C.from_dict(bad)
+        S.from_dict(bad)
     (tmp_path / "config.json").write_text("{not json")
     with pytest.raises(ValueError, match="cannot read"):
-        C.load_config(tmp_path)
+        S.load_config(tmp_path)
     with pytest.raises(FileNotFoundError):
-        C.load_config(tmp_path / "nowhere.json")
+        S.load_config(tmp_path / "nowhere.json")
 
 
 INVALID = [  # (overrides on TrainConfig(), the field the message must name)
@@ -173,12 +174,12 @@ INVALID = [  # (overrides on TrainConfig(), the field the message must name)
 @pytest.mark.parametrize("items, field", INVALID, ids=[" ".join(i) for i, _ in INVALID])
 def test_validate_rejects_each_invalid_value_naming_the_field(items, field):
     try:
-        cfg = C.apply_overrides(C.TrainConfig(), items)
+        cfg = S.apply_overrides(C.TrainConfig(), items)
     except ValueError as e:  # refused while parsing (unknown variant, a malformed tuple)
         msg = str(e)
     else:
         with pytest.raises(ValueError) as e:
-            C.validate(cfg)
+            S.validate(cfg)
         msg = str(e.value)
     assert field in msg and "\n" not in msg, msg
 
@@ -186,43 +187,43 @@ def test_validate_rejects_each_invalid_value_naming_the_field(items, field):
 def test_validate_accepts_the_defaults_and_checks_python_built_configs():
     for v in C.VARIANTS:
         for b in C.BUDGETS:
-            assert C.validate(C.TrainConfig(variant=v, budget=b)) is not None
-            C.validate(C.TrainConfig(variant=v, budget=b, ecim=C.variant_config(v)))
+            assert S.validate(C.TrainConfig(variant=v, budget=b)) is not None
+            S.validate(C.TrainConfig(variant=v, budget=b, ecim=C.variant_config(v)))
     with pytest.raises(ValueError, match="ppo.actor_hidden must be"):
-        C.validate(C.TrainConfig(ppo=C.PPOConfig(actor_hidden=[512, 256])))  # a list is not the tuple
+        S.validate(C.TrainConfig(ppo=C.PPOConfig(actor_hidden=[512, 256])))  # a list is not the tuple
     with pytest.raises(ValueError, match="'ppo' takes no ECIM"):
-        C.validate(C.TrainConfig(ecim=C.ECIMConfig()))
+        S.validate(C.TrainConfig(ecim=C.ECIMConfig()))
     with pytest.raises(ValueError, match="env must be a EnvConfig"):
-        C.validate(C.TrainConfig(env={}))
+        S.validate(C.TrainConfig(env={}))
     every = {name for items, _ in INVALID for name in [items[-1].partition("=")[0]]}
-    untested = [n for n in C.field_names() if n in {*C.RANGES, *C.CHOICES} and n not in every]
+    untested = [n for n in S.field_names() if n in {*S.RANGES, *S.CHOICES} and n not in every]
     assert not untested, f"ranged fields without an invalid-value case: {untested}"
 
 
 def test_choices_agree_with_the_modules_that_use_them():
     from ecim_ref.ecim import NOVELTY_STATES
-    assert set(C.CHOICES["ecim.novelty_state"]) == set(NOVELTY_STATES)
-    assert set(C.CHOICES["budget"]) == set(C.BUDGETS) and C.CHOICES["terrain"] == C.TERRAINS
+    assert set(S.CHOICES["ecim.novelty_state"]) == set(NOVELTY_STATES)
+    assert set(S.CHOICES["budget"]) == set(C.BUDGETS) and S.CHOICES["terrain"] == C.TERRAINS
 
 
 def test_every_field_has_a_docstring_and_help_config_lists_it_with_its_default():
     for cls in (C.TrainConfig, C.EnvConfig, C.RewardScales, C.PPOConfig, C.ECIMConfig):
-        docs = C.field_docs(cls)
+        docs = S.field_docs(cls)
         assert [f.name for f in dataclasses.fields(cls)] == list(docs) and all(docs.values()), cls
-    text = C.help_config()
-    for name in C.field_names():
+    text = S.help_config()
+    for name in S.field_names():
         assert f"  {name} = " in text, name
     assert "  ecim.beta_max = 0.01  (number)" in text and "  env.push_robots = true  (true/false)" in text
-    assert C.field_docs(C.PPOConfig)["learning_rate"] in text
+    assert S.field_docs(C.PPOConfig)["learning_rate"] in text
 
 
 def test_cli_shorthands_take_their_defaults_from_the_dataclass():
     p = argparse.ArgumentParser()
     base = C.TrainConfig(nthread=7, terrain="rough")
-    C.add_cli_arguments(p, ("nthread", "terrain", "seed"), base)
+    S.add_cli_arguments(p, ("nthread", "terrain", "seed"), base)
     assert "default 7" in p.format_help() and "default rough" in p.format_help()
     args = p.parse_args([])
-    assert C.config_from_args(args, ("nthread", "terrain", "seed"), base) == base
+    assert S.config_from_args(args, ("nthread", "terrain", "seed"), base) == base
     args = p.parse_args(["--seed", "3", "--set", "seed=5", "--set", "ppo.gamma=0.9"])
-    cfg = C.config_from_args(args, ("nthread", "terrain", "seed"), base)
+    cfg = S.config_from_args(args, ("nthread", "terrain", "seed"), base)
     assert cfg.seed == 5 and cfg.ppo.gamma == 0.9 and cfg.nthread == 7  # --set after the shorthands

@@ -30,6 +30,7 @@ import pytest
 import torch
 
 from ecim_ref import config as C
+from ecim_ref import settings as S
 from ecim_ref import task
 from ecim_ref.config import EnvConfig
 from ecim_ref.engine import make_engine
@@ -171,7 +172,7 @@ def test_buffer_sizes_come_from_a_probe_of_the_terrain(warp):
 def test_two_iterations_of_training_on_the_warp_engine_and_a_bit_exact_resume(warp, tmp_path):
     from ecim_ref.files import read_csv
     from ecim_ref.train import train
-    cfg = C.validate(C.TrainConfig(variant="ppo", terrain="flat", budget="smoke", num_envs=N, iterations=2,
+    cfg = S.validate(C.TrainConfig(variant="ppo", terrain="flat", budget="smoke", num_envs=N, iterations=2,
                                    nthread=1, torch_threads=1, engine="warp"))
     tr = train(cfg, tmp_path / "a", progress=False)
     assert tr.iteration == 2 and tr.env.engine.__class__.__name__ == "WarpEngine"

@@ -1,0 +1,471 @@
+"""Configurations from text, with one mechanism: `--set`, config.json and one validation.
+
+Every field of the dataclasses in `config.py` can be set by its dotted name,
+typed by its annotation (`apply_overrides(cfg, ["ppo.learning_rate=3e-4",
+"env.push_robots=false"])`, the command line's `--set`); a saved config.json
+loads back into the dataclasses (`from_dict`, `load_config`); `validate`
+checks every value with one-line errors; `help_config` lists every field with
+its default and docstring (`--help-config`); `add_cli_arguments` /
+`config_from_args` derive a subcommand's options from the dataclass, so the
+command line never restates a default. Standard library only.
+"""
+
+from __future__ import annotations
+
+import ast
+import copy
+import dataclasses
+import difflib
+import inspect
+import json
+import math
+import re
+import types
+import typing
+from pathlib import Path
+
+from .config import BUDGETS, ENGINES, TERRAINS, VARIANTS, ECIMConfig, TrainConfig, variant_config
+
+
+# ---------------------------------------------------------------------------
+# One source: every field above can be set by name (`--set ppo.learning_rate=3e-4`),
+# saved and loaded back (config.json), checked (validate) and listed with its
+# docstring (--help-config). The types come from the field annotations.
+
+CHOICES = {
+    "variant": VARIANTS,
+    "terrain": TERRAINS,
+    "budget": tuple(BUDGETS),
+    "ppo.schedule": ("adaptive", "fixed"),
+    "ecim.entropy_schedule": ("decay", "paper", "constant"),
+    "ecim.pseudo_count_form": ("bellemare", "paper"),
+    "ecim.novelty_state": ("proprio", "proprio+scan", "scan"),
+}
+"""The string fields that take one of a few names (checked by validate, listed by --help-config)."""
+
+LEGACY_KEYS = {"env.randomize": "env.randomize_reset"}
+"""config.json keys of older versions that from_dict still reads: old name -> today's field."""
+
+DERIVED_KEYS = ("resolved_budget", "code")
+"""config.json keys that train.py writes beside the fields (the budget they resolve to, the code
+version that ran); from_dict skips them."""
+
+
+def _hints(cls) -> dict:
+    return typing.get_type_hints(cls)
+
+
+def _group_of(tp):
+    """The dataclass a field's annotation names (also inside `X | None`), else None."""
+    if dataclasses.is_dataclass(tp) and isinstance(tp, type):
+        return tp
+    if typing.get_origin(tp) in (typing.Union, types.UnionType):
+        inner = [a for a in typing.get_args(tp) if a is not type(None)]
+        if len(inner) == 1 and dataclasses.is_dataclass(inner[0]):
+            return inner[0]
+    return None
+
+
+def _describe_type(tp) -> str:
+    if tp is bool:
+        return "true/false"
+    if tp in (int, float, str):
+        return {int: "integer", float: "number", str: "string"}[tp]
+    args = typing.get_args(tp)
+    if len(args) == 2 and args[1] is Ellipsis:
+        if typing.get_origin(args[0]) is tuple:
+            return "pairs lo,hi;lo,hi;..."
+        return f"comma-separated {_describe_type(args[0])}s"
+    return f"{len(args)} comma-separated {_describe_type(args[0])}s"
+
+
+def _convert(tp, value, name: str):
+    """`value` (as Python or JSON holds it) as the annotated type `tp`, or ValueError."""
+    bad = ValueError(f"{name} must be {_describe_type(tp)}, got {value!r}")
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise bad
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise bad
+        return value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise bad
+        if not math.isfinite(value):
+            raise ValueError(f"{name} must be a finite number, got {value!r}")
+        return float(value)
+    if tp is str:
+        if not isinstance(value, str):
+            raise bad
+        return value
+    if typing.get_origin(tp) is tuple:
+        args = typing.get_args(tp)
+        if not isinstance(value, (list, tuple)):
+            raise bad
+        if len(args) == 2 and args[1] is Ellipsis:
+            elems = [args[0]] * len(value)
+        elif len(value) == len(args):
+            elems = list(args)
+        else:
+            raise bad
+        return tuple(_convert(t, v, name) for t, v in zip(elems, value))
+    raise TypeError(f"{name}: no conversion for the annotation {tp!r}")
+
+
+def _parse(tp, text: str, name: str):
+    """A command-line string as the annotated type `tp`: true/false, 3, 3e-4, text,
+    512,256,128 for a tuple, -1,1;-1,1 for a tuple of pairs (or a Python literal)."""
+    text = text.strip()
+    if tp is bool:
+        low = text.lower()
+        if low in ("true", "1", "yes", "on"):
+            return True
+        if low in ("false", "0", "no", "off"):
+            return False
+        raise ValueError(f"{name} must be true or false, got {text!r}")
+    if tp in (int, float):
+        try:
+            value = tp(text)
+        except ValueError:
+            raise ValueError(f"{name} must be {'an integer' if tp is int else 'a number'}, got {text!r}") from None
+        return _convert(tp, value, name)
+    if tp is str:
+        return text
+    if typing.get_origin(tp) is tuple:
+        if text[:1] in "([":
+            try:
+                return _convert(tp, ast.literal_eval(text), name)
+            except (ValueError, SyntaxError):
+                raise ValueError(f"{name} must be {_describe_type(tp)}, got {text!r}") from None
+        args = typing.get_args(tp)
+        nested = typing.get_origin(args[0]) is tuple
+        parts = [p for p in text.split(";" if nested else ",")] if text else []
+        if len(args) == 2 and args[1] is Ellipsis:
+            elems = [args[0]] * len(parts)
+        elif len(parts) == len(args):
+            elems = list(args)
+        else:
+            raise ValueError(f"{name} must be {_describe_type(tp)}, got {text!r}")
+        return tuple(_parse(t, p, name) for t, p in zip(elems, parts))
+    raise ValueError(f"{name} is a group of settings: set its fields ({name}.FIELD=VALUE)")
+
+
+def format_value(value) -> str:
+    """The command-line form of a field's value (the inverse of the --set parser)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, tuple):
+        if value and isinstance(value[0], tuple):
+            return ";".join(format_value(v) for v in value)
+        return ",".join(format_value(v) for v in value)
+    return str(value)
+
+
+def field_names(cls=None, prefix: str = "") -> list[str]:
+    """Every settable dotted name, in declaration order (ECIM's under `ecim.`)."""
+    cls = cls or TrainConfig
+    out = []
+    for f in dataclasses.fields(cls):
+        group = _group_of(_hints(cls)[f.name])
+        out += field_names(group, f"{prefix}{f.name}.") if group else [prefix + f.name]
+    return out
+
+
+def _lookup(cfg, name: str):
+    """(object holding the field, field name, its annotation) of a dotted name, or ValueError."""
+    obj, parts = cfg, name.split(".")
+    for i, part in enumerate(parts):
+        hints = _hints(type(obj))
+        if part not in hints:
+            close = difflib.get_close_matches(name, field_names(), n=1)
+            hint = f"; did you mean {close[0]}?" if close else ""
+            raise ValueError(f"unknown setting {name!r}{hint} (--help-config lists them)")
+        if i == len(parts) - 1:
+            return obj, part, hints[part]
+        obj = getattr(obj, part)
+        if not dataclasses.is_dataclass(obj):
+            raise ValueError(f"unknown setting {name!r}: {'.'.join(parts[:i + 1])} has no fields")
+
+
+def field_type(name: str):
+    """The annotation of a dotted field name (ECIM's under `ecim.`), or ValueError."""
+    return _lookup(TrainConfig(variant="ecim", ecim=ECIMConfig()), name)[2]
+
+
+def parse_value(name: str, text: str, tp=None):
+    """A command-line string as the value of field `name` (of type tp if given)."""
+    return _parse(field_type(name) if tp is None else tp, text, name)
+
+
+def apply_overrides(cfg: TrainConfig, overrides, ppo_skips_ecim: bool = False) -> TrainConfig:
+    """A copy of cfg with "NAME=VALUE" overrides applied (`env.push_robots=false`,
+    `ppo.actor_hidden=128,64,32`, `env.command_ranges=-1,1;-1,1;-1,1;-3.14,3.14`).
+
+    `variant` is applied first and resets `ecim` to that variant's ECIMConfig;
+    `ecim.*` then changes that ECIMConfig. For plain PPO an `ecim.*` override is
+    an error (or skipped, with ppo_skips_ecim: a plan that mixes variants).
+    Types come from the field annotations; the values are checked by validate().
+    """
+    cfg = copy.deepcopy(cfg)
+    items = []
+    for item in overrides:
+        name, sep, text = str(item).partition("=")
+        name = name.strip()
+        if not sep or not name:
+            raise ValueError(f"bad setting {item!r}: use NAME=VALUE, e.g. ppo.learning_rate=3e-4")
+        items.append((name, text))
+    for name, text in sorted(items, key=lambda it: it[0] != "variant"):  # stable: the variant first
+        if name == "variant":
+            cfg.variant = text.strip()
+            cfg.ecim = variant_config(cfg.variant)
+            continue
+        if name == "ecim" or name.startswith("ecim."):
+            if cfg.variant == "ppo":
+                if ppo_skips_ecim:
+                    continue
+                raise ValueError(f"{name}: variant 'ppo' has no ECIM configuration (choose an ECIM variant)")
+            if cfg.ecim is None:
+                cfg.ecim = variant_config(cfg.variant)
+        obj, attr, tp = _lookup(cfg, name)
+        setattr(obj, attr, _parse(tp, text, name))
+    return cfg
+
+
+def _build(cls, d, prefix: str):
+    if not isinstance(d, dict):
+        raise ValueError(f"config key {prefix.rstrip('.') or '(top)'} must be a mapping, got {d!r}")
+    hints, names = _hints(cls), [f.name for f in dataclasses.fields(cls)]
+    unknown = [k for k in d if k not in names]
+    if unknown:
+        raise ValueError(f"unknown config key {prefix}{unknown[0]} (a config of another version of ecim_ref?)")
+    kw = {}
+    for name in names:
+        if name not in d:  # an older file: today's default
+            continue
+        tp, v, where = hints[name], d[name], prefix + name
+        group = _group_of(tp)
+        if group is None:
+            kw[name] = _convert(tp, v, where)
+        elif v is None and group is not tp:  # `ecim: null` for plain PPO
+            kw[name] = None
+        else:
+            kw[name] = _build(group, v, where + ".")
+    return cls(**kw)
+
+
+def from_dict(d: dict) -> TrainConfig:
+    """The TrainConfig of a saved config.json (or to_dict) dict, validated: tuples
+    and nested dataclasses restored, `ecim` None or an ECIMConfig. Keys of
+    LEGACY_KEYS are renamed, DERIVED_KEYS skipped, any other unknown key is an
+    error; fields missing from an older file take today's defaults."""
+    if not isinstance(d, dict):
+        raise ValueError(f"a config must be a mapping, got {type(d).__name__}")
+    d = copy.deepcopy(d)
+    for k in DERIVED_KEYS:
+        d.pop(k, None)
+    for old, new in LEGACY_KEYS.items():
+        *path, old_leaf = old.split(".")
+        holder = d
+        for p in path:
+            holder = holder.get(p) if isinstance(holder, dict) else None
+        if isinstance(holder, dict) and old_leaf in holder:
+            new_leaf = new.split(".")[-1]
+            if new_leaf in holder:
+                raise ValueError(f"config has both {old} (legacy) and {new}")
+            holder[new_leaf] = holder.pop(old_leaf)
+    return validate(_build(TrainConfig, d, ""))
+
+
+def load_config(path) -> TrainConfig:
+    """from_dict of a config.json (or of the config.json inside a run folder)."""
+    path = Path(path)
+    if path.is_dir():
+        path = path / "config.json"
+    try:
+        d = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise FileNotFoundError(f"no config file {path}") from None
+    except (OSError, ValueError) as e:
+        raise ValueError(f"cannot read {path}: {e}") from None
+    try:
+        return from_dict(d)
+    except ValueError as e:
+        raise ValueError(f"{path}: {e}") from None
+
+
+def _check_types(obj, prefix: str) -> None:
+    hints = _hints(type(obj))
+    for f in dataclasses.fields(obj):
+        v, tp, where = getattr(obj, f.name), hints[f.name], prefix + f.name
+        group = _group_of(tp)
+        if group is None:
+            if _convert(tp, v, where) != v:  # e.g. a list where the field is a tuple
+                raise ValueError(f"{where} must be {_describe_type(tp)}, got {v!r}")
+        elif v is None and group is not tp:
+            continue
+        elif not isinstance(v, group):
+            raise ValueError(f"{where} must be a {group.__name__}, got {v!r}")
+        else:
+            _check_types(v, where + ".")
+
+
+_POS, _NONNEG = (lambda v: v > 0, "> 0"), (lambda v: v >= 0, ">= 0")
+_AT_LEAST_1 = (lambda v: v >= 1, ">= 1")
+_UNIT = (lambda v: 0 < v <= 1, "in (0, 1]")
+RANGES = {
+    "seed": _NONNEG, "num_envs": _NONNEG, "iterations": _NONNEG, "nthread": _AT_LEAST_1,
+    "torch_threads": _AT_LEAST_1,
+    "env.sim_dt": _POS, "env.decimation": _AT_LEAST_1, "env.episode_length_s": _POS, "env.action_scale": _POS,
+    "env.clip_actions": _POS, "env.tracking_sigma": _POS, "env.feet_air_time_target": _NONNEG,
+    "env.resampling_time_s": _POS, "env.min_command_norm": _NONNEG, "env.terminate_tilt_rad": _NONNEG,
+    "env.base_contact_force": _POS, "env.max_init_terrain_level": _NONNEG, "env.num_rows": _AT_LEAST_1,
+    "env.num_cols": _AT_LEAST_1, "env.tile_size": _POS, "env.ground_friction": _POS, "env.foot_friction": _POS,
+    "env.push_interval_s": _POS, "env.max_push_vel_xy": _NONNEG, "env.noise_level": _NONNEG,
+    "ppo.init_std": _POS, "ppo.gamma": _UNIT, "ppo.lam": (lambda v: 0 <= v <= 1, "in [0, 1]"),
+    "ppo.clip_param": _POS, "ppo.value_loss_coef": _NONNEG, "ppo.entropy_coef": _NONNEG,
+    "ppo.num_learning_epochs": _AT_LEAST_1, "ppo.num_mini_batches": _AT_LEAST_1, "ppo.learning_rate": _POS,
+    "ppo.desired_kl": _POS, "ppo.max_grad_norm": _POS,
+    "ecim.beta_max": _NONNEG, "ecim.beta_min": _NONNEG, "ecim.tau": _AT_LEAST_1, "ecim.R_max": _NONNEG,
+    "ecim.lambda_T": _NONNEG, "ecim.lambda_S": _NONNEG, "ecim.sigma": _NONNEG, "ecim.mcrf_subsample": _UNIT,
+    "ecim.eta_icm": _NONNEG, "ecim.eta_rnd": _NONNEG, "ecim.eta_cnt": _NONNEG, "ecim.intrinsic_lr": _POS,
+    "ecim.intrinsic_epochs": _AT_LEAST_1,
+}
+"""Range of each numeric field that has one (validate); floats must also be finite."""
+
+
+def validate(cfg: TrainConfig) -> TrainConfig:
+    """Check every value of cfg; ValueError with a one-line message naming the
+    field at the first bad one. Returns cfg (for chaining)."""
+    if not isinstance(cfg, TrainConfig):
+        raise ValueError(f"expected a TrainConfig, got {type(cfg).__name__}")
+    _check_types(cfg, "")
+    groups = {"": cfg, "env.": cfg.env, "env.rewards.": cfg.env.rewards, "ppo.": cfg.ppo, "ecim.": cfg.ecim}
+
+    def value(name):
+        prefix, _, leaf = name.rpartition(".")
+        return getattr(groups[prefix + "." if prefix else ""], leaf)
+
+    for name, valid in CHOICES.items():
+        if name.startswith("ecim.") and cfg.ecim is None:
+            continue
+        if value(name) not in valid:
+            raise ValueError(f"unknown {name} {value(name)!r}; valid: {', '.join(valid)}")
+    for name, (ok, what) in RANGES.items():
+        if name.startswith("ecim.") and cfg.ecim is None:
+            continue
+        if not ok(value(name)):
+            raise ValueError(f"{name} must be {what}, got {value(name)!r}")
+    if not re.fullmatch(r"cpu|cuda(:\d+)?|mps", cfg.device):
+        raise ValueError(f"device must be cpu, cuda, cuda:N or mps, got {cfg.device!r}")
+    if cfg.engine not in ENGINES:
+        raise ValueError(f"unknown engine {cfg.engine!r}; valid: {', '.join(ENGINES)}")
+    if cfg.engine == "warp" and cfg.device == "mps":
+        raise ValueError("engine warp runs on cpu (Warp's CPU device) or cuda, not on device mps")
+    for name in ("ppo.actor_hidden", "ppo.critic_hidden"):
+        sizes = value(name)
+        if not sizes or min(sizes) < 1:
+            raise ValueError(f"{name} must be one or more sizes >= 1, got {format_value(sizes)!r}")
+    if len(cfg.env.command_ranges) != 4:
+        raise ValueError(f"env.command_ranges must be 4 ranges (vx, vy, yaw rate, heading), "
+                         f"got {len(cfg.env.command_ranges)}")
+    for name in ("env.command_ranges", "env.friction_range", "env.added_mass_range"):
+        ranges = value(name) if name == "env.command_ranges" else (value(name),)
+        for lo, hi in ranges:
+            if lo > hi:
+                raise ValueError(f"{name}: a range's low end exceeds its high end ({format_value(value(name))})")
+    if cfg.env.friction_range[0] <= 0:
+        raise ValueError(f"env.friction_range must be > 0, got {format_value(cfg.env.friction_range)}")
+    if cfg.variant == "ppo" and cfg.ecim is not None:
+        raise ValueError("variant 'ppo' takes no ECIM configuration (ecim must be None)")
+    if cfg.ecim is not None:
+        want = variant_config(cfg.variant)
+        for flag in ("use_aecpom", "use_mcrf", "use_imdeem"):
+            if getattr(cfg.ecim, flag) != getattr(want, flag):
+                fix = "ecim" if getattr(cfg.ecim, flag) else f"ecim_minus_{flag[4:]}"
+                raise ValueError(f"ecim.{flag}={format_value(getattr(cfg.ecim, flag))} contradicts variant "
+                                 f"{cfg.variant!r} (use variant {fix} instead)")
+        if cfg.ecim.beta_min > cfg.ecim.beta_max:
+            raise ValueError(f"ecim.beta_min ({cfg.ecim.beta_min!r}) must not exceed ecim.beta_max "
+                             f"({cfg.ecim.beta_max!r})")
+    b = cfg.resolved_budget()
+    if cfg.ppo.num_mini_batches > b.num_envs * b.num_steps:
+        raise ValueError(f"ppo.num_mini_batches ({cfg.ppo.num_mini_batches}) exceeds the batch of "
+                         f"{b.num_envs} x {b.num_steps} samples")
+    return cfg
+
+
+def field_docs(cls) -> dict:
+    """{field: docstring} of a config dataclass: the string literal under each field."""
+    tree = ast.parse(inspect.getsource(cls))
+    body, docs = tree.body[0].body, {}
+    for node, nxt in zip(body, body[1:]):
+        if (isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name) and isinstance(nxt, ast.Expr)
+                and isinstance(nxt.value, ast.Constant) and isinstance(nxt.value.value, str)):
+            docs[node.target.id] = " ".join(nxt.value.value.split())
+    return docs
+
+
+def help_config(base: TrainConfig | None = None) -> str:
+    """Every settable field with its type, default (of `base`) and docstring: --help-config."""
+    base = base or TrainConfig()
+    ecim = base.ecim or variant_config("ecim" if base.variant == "ppo" else base.variant)
+    lines = ["Every configuration field; set any with --set NAME=VALUE (repeatable), e.g.",
+             "  --set env.push_robots=false --set ppo.actor_hidden=128,64,32 --set ecim.beta_max=0.02",
+             "Values: true/false, numbers, text; tuples comma-separated (512,256,128), tuples of pairs",
+             "lo,hi;lo,hi. ecim.* applies to the ECIM variants (their defaults shown); it is an error for ppo.", ""]
+
+    def walk(cls, obj, prefix):
+        docs = field_docs(cls)
+        for f in dataclasses.fields(cls):
+            tp = _hints(cls)[f.name]
+            group = _group_of(tp)
+            if group is not None:
+                lines.append(f"[{prefix}{f.name}] {docs.get(f.name, '')}")
+                walk(group, ecim if group is ECIMConfig else getattr(obj, f.name), f"{prefix}{f.name}.")
+                continue
+            choices = CHOICES.get(prefix + f.name)
+            kind = " | ".join(choices) if choices else _describe_type(tp)
+            lines.append(f"  {prefix}{f.name} = {format_value(getattr(obj, f.name))}  ({kind})")
+            lines.append(f"      {docs.get(f.name, '')}")
+
+    walk(TrainConfig, base, "")
+    return "\n".join(lines)
+
+
+def add_cli_arguments(parser, shorthands=(), defaults: TrainConfig | None = None) -> None:
+    """The configuration options of a command: --set NAME=VALUE (repeatable),
+    --help-config, and `--NAME VALUE` shorthands for the top-level fields named
+    (their defaults and help come from `defaults`, else TrainConfig())."""
+    import argparse
+    defaults = defaults or TrainConfig()
+    docs = field_docs(TrainConfig)
+    hints = _hints(TrainConfig)
+    for name in shorthands:
+        what = f"one of {', '.join(CHOICES[name])}" if name in CHOICES else docs[name].rstrip(".")
+        parser.add_argument(f"--{name.replace('_', '-')}", dest=name, default=None, type=hints[name],
+                            metavar=name.upper(), help=f"{what}; default {getattr(defaults, name)}")
+    parser.add_argument("--set", dest="set", action="append", default=[], metavar="NAME=VALUE",
+                        help="set any configuration field, e.g. env.push_robots=false, ppo.learning_rate=3e-4 "
+                             "(repeatable; see --help-config)")
+
+    class HelpConfig(argparse.Action):
+        def __init__(self, option_strings, dest, **kw):
+            super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kw)
+
+        def __call__(self, parser, namespace, values, option_string=None):
+            print(help_config(defaults))
+            parser.exit()
+
+    parser.add_argument("--help-config", action=HelpConfig,
+                        help="list every configuration field with its default and meaning, and exit")
+
+
+def config_from_args(args, shorthands=(), defaults: TrainConfig | None = None,
+                     ppo_skips_ecim: bool = False) -> TrainConfig:
+    """The validated TrainConfig of a command line: `defaults`, then the shorthands
+    given, then the --set overrides in order (a later one wins)."""
+    sets = [f"{n}={getattr(args, n)}" for n in shorthands if getattr(args, n, None) is not None]
+    cfg = apply_overrides(defaults or TrainConfig(), sets + list(getattr(args, "set", [])), ppo_skips_ecim)
+    return validate(cfg)
