@@ -155,6 +155,14 @@ def _check_folder(cfg: C.TrainConfig, run_dir: Path) -> None:
         raise ValueError(f"{run_dir} holds a run with another configuration; use another --out or remove it")
 
 
+def finished(cfg: C.TrainConfig, run_dir: Path) -> bool:
+    """Whether run_dir holds the whole run: its final policy and every iteration's metrics row."""
+    metrics = run_dir / "metrics.csv"
+    if not ((run_dir / "policy.pt").is_file() and metrics.is_file()):
+        return False
+    return len(metrics.read_text().splitlines()) - 1 >= cfg.resolved_budget().iterations
+
+
 def run_sweep(args) -> list[dict]:
     grid = parse_grid(args.grid)
     names = list(grid)
@@ -171,8 +179,11 @@ def run_sweep(args) -> list[dict]:
     for i, (point, cfg) in enumerate(zip(points, cfgs)):
         key = point_key(point)
         run_dir = out / "runs" / key
-        print(f"[{i + 1}/{len(points)}] {key}")
-        train(cfg, run_dir, resume=True, progress=not args.no_progress, evaluator=make_evaluator(run_dir))
+        if finished(cfg, run_dir):  # e.g. a committed point without its checkpoint
+            print(f"[{i + 1}/{len(points)}] {key}: finished")
+        else:
+            print(f"[{i + 1}/{len(points)}] {key}")
+            train(cfg, run_dir, resume=True, progress=not args.no_progress, evaluator=make_evaluator(run_dir))
         rows.append({"point": key, **point, **final_evaluation(run_dir), **final_training(run_dir)})
     ranked = rank(rows)
     write_csv(out / "sweep.csv", [{k: S.format_value(v) if isinstance(v, tuple) else v for k, v in r.items()}

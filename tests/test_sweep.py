@@ -86,5 +86,13 @@ def test_sweep_runs_every_point_and_ranks_by_the_final_evaluation(tmp_path):
     assert _sweep(tmp_path, "--grid", "ecim.beta_max=0.01,0.04", "--grid", "lambda=0,0.02",
                   "--set", "env.push_robots=false").returncode == 0
     assert json.loads((tmp_path / "sweep.json").read_text()) == ranked
+    # a committed point keeps no checkpoint: it is finished, not trained again
+    for p in ranked:
+        (tmp_path / "runs" / p["point"] / "checkpoint.pt").unlink()
+    before = (tmp_path / "runs" / ranked[0]["point"] / "metrics.csv").read_text()
+    r = _sweep(tmp_path, "--grid", "ecim.beta_max=0.01,0.04", "--grid", "lambda=0,0.02",
+               "--set", "env.push_robots=false")
+    assert r.returncode == 0 and r.stdout.count(": finished") == 4
+    assert (tmp_path / "runs" / ranked[0]["point"] / "metrics.csv").read_text() == before
     r = _sweep(tmp_path, "--grid", "ecim.beta_max=0.01,0.04", "--grid", "lambda=0,0.02")
     assert r.returncode == 2 and "another configuration" in r.stderr and len(r.stderr.strip().splitlines()) == 1
