@@ -297,7 +297,8 @@ class AnymalEnv:
             obs = next_obs.clone()
             obs[ids] = self._observe(self._state(ids), ids)
         info["next_obs"] = self._out(next_obs)
-        return self._out(obs), self._out(rewards), self._out(dones), info
+        obs = info["next_obs"] if obs is next_obs else self._out(obs)  # no reset: the same observation
+        return obs, self._out(rewards), self._out(dones), info
 
     def _step_recording(self):
         """One substep at a time; every substep's torques and accelerations (evaluation)."""

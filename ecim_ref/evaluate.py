@@ -56,7 +56,7 @@ def rollout(policy, terrain: str, commands, seconds: float, seed: int, nthread: 
     Returns per-robot figures: distance travelled (xy displacement, m), mean
     velocity error |v_xy - v_cmd| (m/s), mean yaw-rate error (rad/s), falls,
     and the time series metrics.summarize_episode needs: per policy step
-    (reward, base_ang_vel, base_pitch, joint_vel) and per physics substep
+    (reward, base_ang_vel, base_pitch) and per physics substep
     (torques, joint_acc, base_lin_acc; `sim_dt`).
     """
     commands = np.asarray(commands, dtype=np.float64).reshape(-1, 3)
@@ -71,7 +71,7 @@ def rollout(policy, terrain: str, commands, seconds: float, seed: int, nthread: 
     start = env.robot_qpos()[:, :2]
     offset = np.zeros((n, 2))  # displacement banked before a fall's reset
     falls = np.zeros(n, dtype=np.int64)
-    per_step = ("base_ang_vel", "base_pitch", "joint_vel")
+    per_step = ("base_ang_vel", "base_pitch")
     series = {k: [] for k in per_step + SUBSTEP_KEYS + ("reward",)}
     v_err, w_err = [], []
     with torch.no_grad():

@@ -201,8 +201,6 @@ class Terrain:
         into two planar triangles), looked up from a table of the triangles'
         planes: one gather of the point's triangle instead of four corners.
         """
-        if self.constant_height is not None:  # e.g. flat: every cell is the same plane
-            return torch.full_like(x, self.constant_height)
         key = (x.device, x.dtype)
         if key not in self._torch_planes:
             self._torch_planes[key] = torch.as_tensor(self._triangle_planes, dtype=x.dtype, device=x.device)
