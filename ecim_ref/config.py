@@ -6,7 +6,8 @@ al. 2021, legged_gym's ANYmal C task). Fields carry a one-line docstring each
 
 What the paper leaves open and what we chose: see PAPER_NOTES.md. In short,
 Table 1's "discount factor 0.01, GAE discount factor 0.99" is read as gamma =
-0.99, lambda = 0.95 (legged_gym) and an entropy coefficient of 0.01; its
+0.99, lambda = 0.95 (legged_gym) and an entropy coefficient (legged_gym's 0.01;
+0.005 after our grid search); its
 batch of 98304 = 4096 x 24 is legged_gym's; the paper's text says 2048 robots,
 which the `paper` budget uses (2048 x 24 = 49152 per iteration).
 
@@ -141,8 +142,8 @@ class PPOConfig:
     """c1 in eq. (4)."""
     use_clipped_value_loss: bool = True
     """clip the value loss as rsl_rl does."""
-    entropy_coef: float = 0.01
-    """constant entropy bonus of plain PPO."""
+    entropy_coef: float = 0.005
+    """constant entropy bonus of plain PPO (legged_gym's 0.01 lost to 0.005 in the grid search, PAPER_NOTES.md)."""
     num_learning_epochs: int = 5
     """epochs per update (Table 1)."""
     num_mini_batches: int = 4
@@ -170,18 +171,18 @@ class ECIMConfig:
     """intrinsic rewards (Sec. 3.3)."""
     entropy_schedule: str = "decay"
     """beta_t schedule: "decay" (matches the text), "paper" (eq. (6) literally) or "constant"."""
-    beta_max: float = 0.01
-    """largest entropy coefficient (= PPO's constant; 0.02 made the action std grow early, PAPER_NOTES.md)."""
+    beta_max: float = 0.005
+    """largest entropy coefficient (the grid search's best; 0.02 and above collapse learning, PAPER_NOTES.md)."""
     beta_min: float = 0.001
     """smallest entropy coefficient (decay schedule)."""
     tau: int = 200
     """moving-average window of completed-episode returns, eq. (5)."""
     R_max: float = 0.0
     """maximum discounted episode return; 0 = derive from the reward scales."""
-    lambda_T: float = 0.01
-    """weight of the temporal smoothness loss L_T, eq. (10)."""
-    lambda_S: float = 0.05
-    """weight of the spatial smoothness loss L_S, eq. (10)."""
+    lambda_T: float = 0.003
+    """weight of the temporal smoothness loss L_T, eq. (10) (the grid search's best of 0, 0.003, 0.01, 0.03)."""
+    lambda_S: float = 0.015
+    """weight of the spatial smoothness loss L_S, eq. (10) (scaled with lambda_T in the grid search)."""
     sigma: float = 0.05
     """std of the observation perturbation of L_S, in observation units."""
     mcrf_subsample: float = 0.25

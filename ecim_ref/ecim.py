@@ -16,7 +16,7 @@ shared training loop (train.py) through four hooks: the rewards that GAE sees
 the loss minimised on each PPO minibatch (eq. 16, `total_loss`, which adds
 eq. (10) and eq. (7) to eq. (4)), and the training of the intrinsic models
 after the update. Plain PPO is the same object with every module off and a constant
-entropy weight of 0.01; each ablation switches off exactly one module.
+entropy weight (config.PPOConfig.entropy_coef); each ablation switches off exactly one module.
 
 What the paper leaves open and what we chose
 --------------------------------------------

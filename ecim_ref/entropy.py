@@ -22,7 +22,7 @@ What the paper leaves open and what we chose
   proportion to R_t, i.e. it is ~0 early and largest late.  We implement both:
   `beta_paper` (eq. (6) literally) and `beta_decay`,
   beta_t = beta_max * (1 - R_t / R_max), which matches the text.  `beta_decay`
-  is the default; `beta_constant` is the no-AECPOM ablation (PPO's 0.01).
+  is the default; `beta_constant` is the no-AECPOM ablation (PPO's constant).
 * Clipping.  R_t can leave [0, R_max] (negative task rewards early; R_max is
   an estimate).  `beta_paper` is clipped to [0, beta_max] (a negative entropy
   weight would reward determinism, and beta_t should never exceed beta_max);
@@ -47,19 +47,19 @@ What the paper leaves open and what we chose
   R_max = r_step_max * (1 - gamma^H) / (1 - gamma).  The caller derives
   r_step_max from the environment's positive reward scales.  This bound is
   loose, so R_t / R_max stays well below 1 in practice.
-* Defaults (`config.ECIMConfig`, and `AdaptiveEntropy`'s): beta_max = 0.01,
-  PPO's constant coefficient, so the decay schedule starts at PPO's value
-  and anneals from there; beta_min = 0.001 (keeps the Gaussian's std from
-  collapsing); tau = 200 episodes (with 1024-4096 environments and
-  1000-step episodes, tens of episodes end per 24-step PPO iteration, so the
-  window spans a few iterations; early on, when falls end episodes quickly,
-  it spans less).  The first default, beta_max = 0.02, was measured together
-  with intrinsic weights ten times today's: the action std grew and
-  learning stalled; 50-iteration probes put most of the blame on the
-  intrinsic weights (PAPER_NOTES.md).  With beta_max = PPO's coefficient,
-  AECPOM can only anneal; the grid search of Sec. 3.4 (`sweep.py`) tries
-  larger beta_max, which is what the text asks for (more exploration early).
-  The paper says only that {beta_max, tau} were found by grid search.
+* Defaults (`config.ECIMConfig`, and `AdaptiveEntropy`'s): beta_max = 0.005,
+  the grid search's choice (Sec. 3.4; `scripts/sweep_flat.sh`, PAPER_NOTES.md):
+  on flat ground beta_max 0.005 beat 0.01, and 0.02 and 0.04 made the action
+  std grow until learning collapsed, so the "more exploration early" the
+  text asks for did not help at our budget.  PPO's constant coefficient got
+  the same search and the same choice (0.005), so the decay schedule starts
+  at PPO's value and anneals from there; beta_min = 0.001 (keeps the
+  Gaussian's std from collapsing); tau = 200 episodes (with 1024-4096
+  environments and 1000-step episodes, tens of episodes end per 24-step PPO
+  iteration, so the window spans a few iterations; early on, when falls end
+  episodes quickly, it spans less).  The first default, beta_max = 0.02,
+  stalled learning.  The paper says only that {beta_max, tau} were found by
+  grid search.
 * R_t's returns come from the training episodes (the discounted extrinsic
   return of every episode that ends, pooled over the robots), not from the
   periodic evaluations: beta_t must follow the policy every iteration, and
@@ -183,8 +183,8 @@ def beta_decay(R_t: float, beta_max: float, beta_min: float, R_max: float) -> fl
     return _clip(beta_max * (1.0 - R_t / R_max), beta_min, beta_max)  # beta_t = beta_max (1 - R_t/R_max)
 
 
-def beta_constant(beta: float = 0.01) -> float:
-    """Ablation without AECPOM: a constant entropy coefficient (PPO's 0.01)."""
+def beta_constant(beta: float = 0.005) -> float:
+    """Ablation without AECPOM: a constant entropy coefficient (PPO's, config.PPOConfig.entropy_coef)."""
     return float(beta)
 
 
@@ -210,8 +210,8 @@ class AdaptiveEntropy:
 
     SCHEDULES = ("decay", "paper", "constant")
 
-    def __init__(self, schedule: str = "decay", beta_max: float = 0.01, beta_min: float = 0.001,
-                 tau: int = 200, R_max: float = 1.0, beta_const: float = 0.01):
+    def __init__(self, schedule: str = "decay", beta_max: float = 0.005, beta_min: float = 0.001,
+                 tau: int = 200, R_max: float = 1.0, beta_const: float = 0.005):
         if schedule not in self.SCHEDULES:
             raise ValueError(f"schedule must be one of {self.SCHEDULES}, got {schedule!r}")
         if R_max <= 0:

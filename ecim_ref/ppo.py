@@ -342,7 +342,7 @@ def entropy_bonus_loss(L_ppo, entropy, entropy_coef, actor_critic=None, batch=No
 
 
 def ppo_update(actor_critic, optimizer, storage, *, generator, num_epochs=5, num_mini_batches=4,
-               clip_param=0.2, value_loss_coef=1.0, entropy_coef=0.01, use_clipped_value_loss=True,
+               clip_param=0.2, value_loss_coef=1.0, entropy_coef=0.005, use_clipped_value_loss=True,
                desired_kl=0.01, schedule="adaptive", learning_rate=1e-3, max_grad_norm=1.0,
                loss_fn=entropy_bonus_loss):
     """Epochs x minibatches of gradient steps on the loss ``loss_fn`` assembles.

@@ -47,6 +47,11 @@ What the paper leaves open and what we chose
     gravity, 0.2 on linear velocity), so L_S asks the mean action to be
     insensitive at the scale of sensor noise, not to ignore real state
     changes.  CAPS likewise draws s' close to s, with a small per-task sigma.
+  - lambda_T = 0.003, lambda_S = 0.015 are the defaults (`config.ECIMConfig`):
+    the grid search (Sec. 3.4; PAPER_NOTES.md) scaled the pair from the
+    first choice below (0.01, 0.05) by 0, 0.3, 1 and 3 on flat ground, and
+    0.3 gave the best evaluation return (3 made it clearly worse).  The
+    reasoning that set the first choice's order of magnitude:
   - lambda_T = 0.01: a trotting gait changes each joint target by about
     A * 2 pi f dt ~ 1 * 2 pi * 1.5 Hz * 0.02 s ~ 0.2 per policy step (actions
     are O(1), 12 joints), so L_T ~ 0.1-0.4 for a *good* gait; lambda_T = 0.01
@@ -145,7 +150,7 @@ class MCRF:
     its hyper-parameters; state_dict() is provided for uniform checkpointing.
     """
 
-    def __init__(self, lambda_T: float = 0.01, lambda_S: float = 0.05, sigma: float = 0.05,
+    def __init__(self, lambda_T: float = 0.003, lambda_S: float = 0.015, sigma: float = 0.05,
                  subsample: float = 1.0):
         if sigma < 0 or lambda_T < 0 or lambda_S < 0:
             raise ValueError("lambda_T, lambda_S and sigma must be non-negative")

@@ -213,7 +213,7 @@ def test_every_field_has_a_docstring_and_help_config_lists_it_with_its_default()
     text = S.help_config()
     for name in S.field_names():
         assert f"  {name} = " in text, name
-    assert "  ecim.beta_max = 0.01  (number)" in text and "  env.push_robots = true  (true/false)" in text
+    assert "  ecim.beta_max = 0.005  (number)" in text and "  env.push_robots = true  (true/false)" in text
     assert S.field_docs(C.PPOConfig)["learning_rate"] in text
 
 

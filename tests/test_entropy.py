@@ -50,7 +50,7 @@ def test_schedules_at_boundaries(R_t, decay, paper):
     assert beta_paper(R_t, 0.02, 10.0) == pytest.approx(paper)
     assert beta_constant(0.01) == 0.01
     for schedule, expected in (("decay", decay), ("paper", paper), ("constant", 0.01)):
-        ae = AdaptiveEntropy(schedule, beta_max=0.02, beta_min=0.001, tau=4, R_max=10.0)
+        ae = AdaptiveEntropy(schedule, beta_max=0.02, beta_min=0.001, tau=4, R_max=10.0, beta_const=0.01)
         ae.observe([R_t])
         assert ae.beta_t == pytest.approx(expected)
 

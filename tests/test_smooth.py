@@ -6,6 +6,8 @@ from pathlib import Path
 import pytest
 import torch
 
+from ecim_ref.config import ECIMConfig
+
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
@@ -133,7 +135,9 @@ def test_eq10_weighted_sum_and_mcrf():
     off = MCRF(lambda_T=0.0, lambda_S=0.0, sigma=0.2)
     loss0, logs0 = off(mu, {"obs": s, "next_obs": s2, "pair_valid": valid}, 0)
     assert loss0.item() == 0.0 and loss0.requires_grad and logs0 == {"L_T": 0.0, "L_S": 0.0}
-    assert MCRF().state_dict() == {"lambda_T": 0.01, "lambda_S": 0.05, "sigma": 0.05, "subsample": 1.0}
+    e = ECIMConfig()  # the module's own defaults follow the training defaults
+    assert MCRF().state_dict() == {"lambda_T": e.lambda_T, "lambda_S": e.lambda_S, "sigma": e.sigma, "subsample": 1.0}
+    assert (e.lambda_T, e.lambda_S) == (0.003, 0.015)
 
 
 def test_mcrf_subsample_estimates_on_the_first_fraction_and_reuses_the_ppo_mean():
