@@ -167,7 +167,7 @@ def steps_to_r_star(run: Run, r_star: float, K: int = K_DEFAULT) -> tuple[float,
 @dataclass
 class Analysis:
     runs: list
-    budget: dict
+    budget: dict  # the first run's; robots and steps are every run's (report_runs._checked)
     K: int
     r_star_fraction: float
     final_fraction: float
@@ -178,6 +178,10 @@ class Analysis:
     variants: list
     terrains: list
     cache: dict = field(default_factory=dict, repr=False)
+
+    def iterations(self, t: str) -> int:
+        """The planned iterations of terrain t's runs (one per terrain, report_runs._checked)."""
+        return next(r.budget["iterations"] for r in self.runs if r.terrain == t)
 
     def mean(self, v, t, key) -> float:
         c = self.cells.get((v, t, key))

@@ -58,17 +58,29 @@ def _human(n: float) -> str:
 
 def budget_statement(a: Analysis) -> str:
     b, runs = a.budget, a.runs
-    per, paper = b["num_envs"] * b["num_steps"] * b["iterations"], math.prod(A.PAPER_RUN)
+    step, paper = b["num_envs"] * b["num_steps"], math.prod(A.PAPER_RUN)
+    its = {t: a.iterations(t) for t in a.terrains}
     seeds = sorted({r.seed for r in runs})
     counts = sorted({sum((r.variant, r.terrain) == (v, t) for r in runs) for v in a.variants for t in a.terrains} - {0})
-    text = (f"**Budget.** Budget `{b['name']}`: each run is {b['num_envs']} robots × {b['num_steps']} steps × "
-            f"{b['iterations']} iterations = {per:,} env steps{f' ({_human(per)})' if per >= 1e4 else ''}; "
+
+    def size(n: int) -> str:
+        per = step * n
+        return f"{n} iterations = {per:,} env steps{f' ({_human(per)})' if per >= 1e4 else ''}"
+    if len(set(its.values())) == 1:
+        runs_are = f"each run is {b['num_envs']} robots × {b['num_steps']} steps × {size(its[a.terrains[0]])}"
+    else:
+        runs_are = (f"each run is {b['num_envs']} robots × {b['num_steps']} steps × "
+                    + ", ".join(f"{size(n)} on {A.TERRAIN_LABEL[t].lower()}" for t, n in its.items()))
+    share = sorted({step * n / paper for n in its.values()})
+    share_text = (f"{share[0]:.3g} of it ({100 * share[0]:.3g} %)" if len(share) == 1 else
+                  f"{share[0]:.3g} to {share[-1]:.3g} of it ({100 * share[0]:.3g} to {100 * share[-1]:.3g} %)")
+    text = (f"**Budget.** Budget `{b['name']}`: {runs_are}; "
             f"seeds {', '.join(map(str, seeds))} "
             f"({counts[0] if len(counts) == 1 else f'{counts[0]}..{counts[-1]}'} per variant and terrain); "
             f"{len(runs)} run{'s' if len(runs) != 1 else ''}. The paper (Sec. 4.1): 2048 × 24 × 2000 = {paper:,} env steps ({_human(paper)}) "
             "per run, "
-            f"seeds not stated; ours is {per / paper:.3g} of it ({100 * per / paper:.3g} %).")
-    if per < paper:
+            f"seeds not stated; ours is {share_text}.")
+    if share[-1] < 1:
         text += (" **This is not a reproduction of the paper's numbers: the budget is below the paper's, so the "
                  "values below show what this code does at this budget, not what ECIM does at the paper's.**")
     return text

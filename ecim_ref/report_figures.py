@@ -123,10 +123,10 @@ def _heatmaps(a: Analysis, bins: int = 20) -> bytes:
     import matplotlib
     fig, axes = _grid(a, "Fig. 6-like: evaluation reward over training progress "
                          "(mean over seeds; grey: no evaluation)")
-    n_it = a.budget["iterations"]
-    B = max(1, min(bins, n_it))
     cmap = matplotlib.colormaps["viridis"].with_extremes(bad="lightgrey")
     for t, ax in axes.items():
+        n_it = a.iterations(t)
+        B = max(1, min(bins, n_it))
         mat = np.full((len(a.variants), B), np.nan)
         for i, v in enumerate(a.variants):
             s = _over_seeds(a, v, t, lambda r: (r.ev("iteration"), r.ev("reward")))

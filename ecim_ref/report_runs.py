@@ -159,10 +159,16 @@ def load_runs(results_dir) -> list[Run]:
 
 
 def _checked(runs: list[Run], where: str) -> list[Run]:
-    """The runs in report order, if they share one budget."""
-    budgets = {(r.budget["num_envs"], r.budget["num_steps"], r.budget["iterations"]) for r in runs}
-    if len(budgets) > 1:
-        raise ValueError(f"runs under {where} use different budgets {sorted(budgets)}; report one budget at a time")
+    """The runs in report order, if they share robots and steps per iteration and the runs of
+    each terrain share their iterations (a plan may stop flat ground earlier than rough)."""
+    sizes = {(r.budget["num_envs"], r.budget["num_steps"]) for r in runs}
+    if len(sizes) > 1:
+        raise ValueError(f"runs under {where} use different robots x steps {sorted(sizes)}; report one size at a time")
+    for t in dict.fromkeys(r.terrain for r in runs):
+        its = {r.budget["iterations"] for r in runs if r.terrain == t}
+        if len(its) > 1:
+            raise ValueError(f"runs on {t} under {where} use different iterations {sorted(its)}; the runs of one "
+                             "terrain must share their budget")
     return sorted(runs, key=lambda r: (VARIANTS.index(r.variant), ORDER.index(r.terrain), r.seed))
 
 

@@ -14,9 +14,10 @@ What the paper leaves open and what we chose
   settings of every run. `--standard` (the default) is the evidence set
   (EVIDENCE, issue 11): flat ground with all five variants, rough (the
   medium terrain) and stairs_up (the complex one, optional: "if the time
-  allows") with PPO and ECIM, seeds 1, 2, 3, at the standard budget, with
-  the 128-64-32 actor and critic for every variant (a CPU budget choice; the
-  paper's is 512-256-128). The committed evidence/ folder holds this plan's
+  allows") with PPO and ECIM, seeds 1, 2, 3, at the standard budget (flat
+  ground stopped at 500 iterations, EVIDENCE's reason), with the 128-64-32
+  actor and critic for every variant (a CPU budget choice; the paper's is
+  512-256-128). The committed evidence/ folder holds this plan's
   runs, and `--quick` reads it to know what to find. `--tiny` (128 robots x
   24 steps x 12 iterations) and `--paper` run all five variants on the
   paper's six terrains (1 and 3 seeds); `--smoke` (for CI) PPO and ECIM on
@@ -68,7 +69,7 @@ import json
 import sys
 import tempfile
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from . import config as C
@@ -91,11 +92,16 @@ class Plan:
     """`--set NAME=VALUE` settings of every run (`ecim.*`: the ECIM variants only)."""
     optional: tuple = ()
     """terrains that may stay unrun ("if the time allows")."""
+    terrain_overrides: dict = field(default_factory=dict)
+    """terrain -> `--set` settings of that terrain's runs, after `overrides` (the user's come last)."""
 
 
 EVIDENCE = Plan(runs={"flat": C.VARIANTS, "rough": ("ppo", "ecim"), "stairs_up": ("ppo", "ecim")}, seeds=3,
-                overrides=("ppo.actor_hidden=128,64,32", "ppo.critic_hidden=128,64,32"), optional=("stairs_up",))
-"""The evidence set (issue 11), trained by `--standard` and served from evidence/ by `--quick`."""
+                overrides=("ppo.actor_hidden=128,64,32", "ppo.critic_hidden=128,64,32"), optional=("stairs_up",),
+                terrain_overrides={"flat": ("iterations=500",)})
+"""The evidence set (issue 11), trained by `--standard` and served from evidence/ by `--quick`.
+Flat ground stops at 500 iterations: PPO's evaluation reward there had reached 97 % of its
+1000-iteration value (evidence/README.md), and the set then fits the machine's 16 hours."""
 EVIDENCE_DIR = Path(__file__).resolve().parents[1] / "evidence"
 """The committed evidence: EVIDENCE_DIR/runs/<variant>/<terrain>/seed<k>/."""
 ALL = Plan(runs={t: C.VARIANTS for t in PAPER_TERRAINS}, seeds=1)
@@ -118,6 +124,7 @@ class PlannedRun:
     out: Path
     done: int = 0  # iterations already logged
     status: str = "new"  # new, partial or finished
+    settings: tuple = ()  # the --set settings that made cfg (plan, terrain, user)
 
     @property
     def name(self) -> str:
@@ -206,8 +213,8 @@ def make_plan(budget: str = "standard", variants=None, terrains=None, seeds: int
     if seeds < 1:
         raise ValueError(f"--seeds must be at least 1, got {seeds}")
     out = Path(out) if out is not None else Path("results") / budget
-    overrides = list(plan.overrides) + list(overrides)
-    for o in overrides:
+    user = list(overrides)
+    for o in [*plan.overrides, *user]:
         if o.partition("=")[0].strip() in PLAN_KEYS:
             raise ValueError(f"--set {o}: the plan sets {', '.join(PLAN_KEYS)} (use --variants, --terrains, "
                              "--seeds or the budget flags)")
@@ -219,8 +226,9 @@ def make_plan(budget: str = "standard", variants=None, terrains=None, seeds: int
                     continue
                 cfg = C.TrainConfig(variant=v, terrain=t, seed=s, budget=budget, device=device, nthread=nthread,
                                     torch_threads=torch_threads, engine=engine, ecim=C.variant_config(v))
-                cfg = S.validate(S.apply_overrides(cfg, overrides, ppo_skips_ecim=True))
-                runs.append(PlannedRun(cfg, out / "runs" / v / t / f"seed{s}"))
+                sets = (*plan.overrides, *plan.terrain_overrides.get(t, ()), *user)
+                cfg = S.validate(S.apply_overrides(cfg, sets, ppo_skips_ecim=True))
+                runs.append(PlannedRun(cfg, out / "runs" / v / t / f"seed{s}", settings=sets))
     if not runs:
         raise ValueError(f"the {budget} plan has no run of variant {', '.join(variants)} on terrain "
                          f"{', '.join(terrains)}")
@@ -231,15 +239,15 @@ def _is_ecim(name: str) -> bool:
     return name == "ecim" or name.startswith("ecim.")
 
 
-def plan_commands(plan: list[PlannedRun], settings=(), python: str = "python") -> list[str]:
+def plan_commands(plan: list[PlannedRun], python: str = "python") -> list[str]:
     """One shell command per run of the plan (`--plan`): `train` with the run's configuration and
-    `--out <run folder> --resume`; `settings` are the plan's and the user's --set (ecim.* only for
-    the ECIM variants, as make_plan applies them)."""
+    `--out <run folder> --resume`, with the --set settings make_plan applied to that run (ecim.*
+    only for the ECIM variants)."""
     import shlex
     lines = []
     for r in plan:
         c = r.cfg
-        sets = [s for s in settings if c.variant != "ppo" or not _is_ecim(s.partition("=")[0].strip())]
+        sets = [s for s in r.settings if c.variant != "ppo" or not _is_ecim(s.partition("=")[0].strip())]
         argv = [python, "-m", "ecim_ref", "train", "--variant", c.variant, "--terrain", c.terrain,
                 "--seed", str(c.seed), "--budget", c.budget, "--nthread", str(c.nthread),
                 "--torch-threads", str(c.torch_threads), "--device", c.device, "--engine", c.engine]
@@ -253,17 +261,19 @@ def describe(plan: list[PlannedRun]) -> str:
     b = plan[0].cfg.resolved_budget()
     ts = list(dict.fromkeys(r.cfg.terrain for r in plan))
     ns = sorted({r.cfg.seed for r in plan})
-    per = b.num_envs * b.num_steps * b.iterations
+    its = {t: next(r.cfg.resolved_budget().iterations for r in plan if r.cfg.terrain == t) for t in ts}
+    step = b.num_envs * b.num_steps
+    total_its = sum(r.cfg.resolved_budget().iterations for r in plan)
     st = {k: sum(r.status == k for r in plan) for k in ("finished", "partial", "new")}
-    lines = [f"plan: budget {plan[0].cfg.budget}: {b.num_envs} robots x {b.num_steps} steps x {b.iterations} "
-             f"iterations = {per:,} env steps per run, evaluation every {b.eval_every} ({b.eval_episodes} episodes "
-             f"of {b.eval_seconds:g} s)"]
+    lines = [f"plan: budget {plan[0].cfg.budget}: {b.num_envs} robots x {b.num_steps} steps per iteration, "
+             f"evaluation every {b.eval_every} ({b.eval_episodes} episodes of {b.eval_seconds:g} s)"]
     for t in ts:
         vs = list(dict.fromkeys(r.cfg.variant for r in plan if r.cfg.terrain == t))
-        lines.append(f"  {t} ({len(vs)} variant{'s' * (len(vs) != 1)}): {', '.join(vs)}")
+        lines.append(f"  {t} ({len(vs)} variant{'s' * (len(vs) != 1)}, {its[t]} iterations = "
+                     f"{step * its[t]:,} env steps per run): {', '.join(vs)}")
     lines += [f"  seeds ({len(ns)}): {', '.join(map(str, ns))}",
-              f"  {len(plan)} run{'s' * (len(plan) != 1)}, {len(plan) * b.iterations:,} iterations, "
-              f"{len(plan) * per:,} env steps; out: {plan[0].out.parents[3]}",
+              f"  {len(plan)} run{'s' * (len(plan) != 1)}, {total_its:,} iterations, "
+              f"{step * total_its:,} env steps; out: {plan[0].out.parents[3]}",
               f"  status: {st['finished']} finished, {st['partial']} partial (resumed from their checkpoints), "
               f"{st['new']} new"]
     return "\n".join(lines)
@@ -387,7 +397,7 @@ def add_arguments(p) -> None:
     """The options of `python -m ecim_ref reproduce` (and reproduce.sh)."""
     g = p.add_mutually_exclusive_group()
     for name, what in (("standard", "the evidence set (default): flat x 5 variants, rough and stairs_up x ppo, ecim; "
-                        "seeds 1-3; 1024 robots x 24 steps x 1000 iterations; 128-64-32 actor and critic"),
+                        "seeds 1-3; 1024 robots x 24 steps x 1000 iterations (500 on flat); 128-64-32 actor and critic"),
                        ("tiny", "5 variants x the paper's 6 terrains at 128 robots x 24 steps x 12 iterations"),
                        ("paper", "5 variants x 6 terrains x 3 seeds at the paper's 2048 x 24 x 2000"),
                        ("smoke", "seconds: ppo, ecim x flat, rough at 8 robots x 8 steps x 3 iterations (tests)")):
@@ -451,7 +461,7 @@ def run(args) -> int:
             raise ValueError(f"{', '.join(given)}: only with --quick")
         plan = make_plan(args.budget, args.variants, args.terrains, args.seeds, args.out, args.device,
                          args.nthread, args.torch_threads, args.set, args.engine)
-        for line in plan_commands(plan, [*plan_of(args.budget).overrides, *args.set]):
+        for line in plan_commands(plan):
             print(line)
         return 0
     if args.quick:

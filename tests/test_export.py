@@ -16,7 +16,7 @@ from ecim_ref.__main__ import main as cli
 from ecim_ref.evaluate import load_policy
 
 ROOT = Path(__file__).resolve().parents[1]
-POLICY = ROOT / "evidence" / "runs" / "ppo" / "flat" / "seed1" / "policy.pt"
+POLICY = ROOT / "evidence" / "ppo_flat_1000" / "policy.pt"  # a committed trained policy
 
 
 @pytest.fixture(scope="module")

@@ -35,6 +35,14 @@ def test_the_plan_is_one_command_per_run_with_its_settings(capsys, tmp_path):
     assert not (tmp_path / "r").exists()  # planning writes nothing
 
 
+def test_the_evidence_plan_commands_carry_each_terrains_settings(capsys, tmp_path):
+    lines = _plan(capsys, "--standard", "--terrains", "flat,rough", "--seeds", "1", "--out", str(tmp_path / "e"))
+    argv = {(a[a.index("--variant") + 1], a[a.index("--terrain") + 1]): a for a in map(shlex.split, lines)}
+    assert len(argv) == 5 + 2
+    for (v, t), a in argv.items():
+        assert ("iterations=500" in a) == (t == "flat") and "ppo.actor_hidden=128,64,32" in a
+
+
 @pytest.mark.mujoco
 def test_two_planned_runs_in_two_directories_merge_into_one_report(capsys, tmp_path):
     dirs = {"ppo": tmp_path / "machine1", "ecim": tmp_path / "machine2"}

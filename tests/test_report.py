@@ -51,11 +51,11 @@ EVAL_KEYS = ["iteration", "env_steps", "reward", "pitch_rms", "acc_rms_norm", "a
              "torque_rms_si", "joint_acc_rms_si", "distance", "vel_error"]
 
 
-def write_run(root, variant, terrain, seed, iterations=IT, evals=True, pitch=0.1, torque=0.2):
+def write_run(root, variant, terrain, seed, iterations=IT, evals=True, pitch=0.1, torque=0.2, planned=IT, envs=ENVS):
     d = root / "runs" / variant / terrain / f"seed{seed}"
     d.mkdir(parents=True)
     cfg = dict(variant=variant, terrain=terrain, seed=seed, budget="synthetic",
-               resolved_budget=dict(num_envs=ENVS, num_steps=STEPS, iterations=IT, eval_every=EVERY))
+               resolved_budget=dict(num_envs=envs, num_steps=STEPS, iterations=planned, eval_every=EVERY))
     (d / "config.json").write_text(json.dumps(cfg))
     with open(d / "metrics.csv", "w", newline="") as f:
         w = csv.writer(f)
@@ -259,6 +259,30 @@ def test_missing_variants_and_terrains(tmp_path):
     claims = {r["claim"]: r for r in _csv(tmp_path / "report/tables/claims.csv")}
     assert claims["MCRF has the strongest AG on Pitch RMS (most negative)"]["terrains"] == "flat"
     assert claims["ECIM has the lowest cross-terrain Std of Pitch RMS"]["terrains"] == "flat, rough"
+
+
+def test_terrains_may_differ_in_iterations_but_not_within_one(tmp_path):
+    """A plan may stop flat ground earlier (the evidence set: 500 against 1000 iterations); the
+    statement gives each terrain's size, and each terrain's final window is its own."""
+    for s in (1, 2):
+        for v in ("ppo", "ecim"):
+            write_run(tmp_path, v, "flat", s, iterations=20, planned=20)
+            write_run(tmp_path, v, "rough", s)
+    md = R.build_report(tmp_path).read_text()
+    line = md.splitlines()[2]
+    assert (f"each run is {ENVS} robots × {STEPS} steps × 20 iterations = {ENVS * STEPS * 20:,} env steps on flat, "
+            f"{IT} iterations = {ENVS * STEPS * IT:,} env steps on rough;") in line
+    assert "Unfinished runs" not in md
+    per_run = {(r["variant"], r["terrain"], r["seed"]): r for r in _csv(tmp_path / "report/tables/per_run.csv")}
+    assert float(per_run["ppo", "flat", "2"]["reward"]) == pytest.approx((20 + 8) / 40)  # window (18, 20]
+    write_run(tmp_path, "ecim_minus_mcrf", "flat", 1)  # 40 iterations where the others have 20
+    with pytest.raises(ValueError, match="runs on flat under .* use different iterations \\[20, 40\\]"):
+        R.build_report(tmp_path)
+    other = tmp_path / "other"
+    write_run(other, "ppo", "flat", 1)
+    write_run(other, "ppo", "rough", 1, envs=ENVS + 1)
+    with pytest.raises(ValueError, match="different robots x steps"):
+        R.build_report(other)
 
 
 def test_bad_results_dirs_give_clear_errors(tmp_path):

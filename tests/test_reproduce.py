@@ -3,6 +3,7 @@ interrupted-and-resumed plans, one-line errors for bad input, the evidence plan
 of --standard, --quick serving a fake evidence folder (report, fresh
 evaluation, provenance check) and --tiny."""
 
+import dataclasses
 import json
 import subprocess
 from pathlib import Path
@@ -172,8 +173,10 @@ def test_the_standard_plan_is_exactly_the_evidence_set(tmp_path):
         want, key=lambda x: (("flat", "rough", "stairs_up").index(x[1]), x[2], C.VARIANTS.index(x[0])))
     assert PLANS["standard"] is EVIDENCE and EVIDENCE.optional == ("stairs_up",)
     assert sum(r.cfg.terrain not in EVIDENCE.optional for r in plan) == 21
-    for r in plan:
-        assert r.cfg.budget == "standard" and r.cfg.resolved_budget() == C.BUDGETS["standard"]
+    for r in plan:  # flat ground stops at 500 iterations (EVIDENCE's reason), the rest at the budget's
+        its = 500 if r.cfg.terrain == "flat" else C.BUDGETS["standard"].iterations
+        assert r.cfg.budget == "standard" and r.cfg.resolved_budget() == dataclasses.replace(
+            C.BUDGETS["standard"], iterations=its)
         assert r.cfg.ppo.actor_hidden == r.cfg.ppo.critic_hidden == (128, 64, 32)
         assert (r.cfg.nthread, r.cfg.torch_threads) == (2, 2) and r.status == "new"
         assert r.out == tmp_path / "runs" / r.cfg.variant / r.cfg.terrain / f"seed{r.cfg.seed}"
@@ -261,7 +264,8 @@ def test_tiny_still_trains(tmp_path):
     r = _sh("--tiny", "--variants", "ppo", "--terrains", "flat", "--set", "num_envs=64", "--set", "iterations=2",
             "--nthread", "1", "--torch-threads", "1", "--out", out, "--no-calibrate", "--no-progress")
     assert r.returncode == 0, r.stderr[-2000:]
-    assert "plan: budget tiny: 64 robots x 24 steps x 2 iterations" in r.stdout
+    assert "plan: budget tiny: 64 robots x 24 steps per iteration" in r.stdout
+    assert f"flat (1 variant, 2 iterations = {64 * 24 * 2:,} env steps per run): ppo" in r.stdout
     run = out / "runs" / "ppo" / "flat" / "seed1"
     assert json.loads((run / "config.json").read_text())["budget"] == "tiny"
     assert len((run / "metrics.csv").read_text().splitlines()) == 3 and (run / "policy.pt").is_file()
