@@ -46,7 +46,7 @@ CHOICES = {
 LEGACY_KEYS = {"env.randomize": "env.randomize_reset"}
 """config.json keys of older versions that from_dict still reads: old name -> today's field."""
 
-DERIVED_KEYS = ("resolved_budget", "code")
+DERIVED_KEYS = ("resolved_budget", "code", "resumed")
 """config.json keys that train.py writes beside the fields (the budget they resolve to, the code
 version that ran); from_dict skips them."""
 

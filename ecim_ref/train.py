@@ -220,10 +220,25 @@ class Trainer:
         atomic_write_bytes(self.out / POLICY, buf.getvalue())
 
     def write_config(self) -> None:
+        """OUT/config.json: the configuration, the resolved budget and the code version. A run
+        resumed from a checkpoint keeps the commit it started at under `code` and appends
+        {iteration, commit, dirty} of this resume to `resumed`, so a run trained over several
+        commits (sessions) says so."""
         self.out.mkdir(parents=True, exist_ok=True)
         d = C.to_dict(self.cfg)
         d["resolved_budget"] = C.to_dict(self.budget)
-        d["code"] = code_version()
+        d["code"], resumed = code_version(), []
+        old = self.out / CONFIG
+        if self.iteration > 0 and old.is_file():
+            try:
+                prev = json.loads(old.read_text())
+            except ValueError:
+                prev = {}
+            d["code"], resumed = prev.get("code", d["code"]), list(prev.get("resumed", []))
+            if self.iteration < self.budget.iterations:  # a finished run opened again is not a resume
+                resumed.append({"iteration": self.iteration, **code_version()})
+        if resumed:
+            d["resumed"] = resumed
         atomic_write_text(self.out / CONFIG, json.dumps(d, indent=2, sort_keys=True) + "\n")
 
 

@@ -64,6 +64,30 @@ def test_interrupted_and_resumed_run_equals_an_uninterrupted_one(tmp_path, varia
     _same(load_checkpoint(tmp_path / "full" / CHECKPOINT), load_checkpoint(tmp_path / "part" / CHECKPOINT))
 
 
+def test_a_resumed_run_keeps_its_first_commit_and_records_each_resume(tmp_path, monkeypatch):
+    import json
+    from ecim_ref import train as T
+    monkeypatch.setattr(T, "code_version", lambda: {"commit": "a" * 40, "dirty": False})
+    train(_cfg("ppo", "flat"), tmp_path, progress=False, stop_after=1)
+    monkeypatch.setattr(T, "code_version", lambda: {"commit": "b" * 40, "dirty": True})
+    train(_cfg("ppo", "flat"), tmp_path, resume=True, progress=False)
+    cfg = json.loads((tmp_path / "config.json").read_text())
+    assert cfg["code"] == {"commit": "a" * 40, "dirty": False}
+    assert cfg["resumed"] == [{"iteration": 1, "commit": "b" * 40, "dirty": True}]
+    train(_cfg("ppo", "flat"), tmp_path, resume=True, progress=False)  # finished: opened, not resumed
+    assert json.loads((tmp_path / "config.json").read_text())["resumed"] == cfg["resumed"]
+    fresh = tmp_path / "fresh"
+    train(_cfg("ppo", "flat"), fresh, progress=False)
+    assert "resumed" not in json.loads((fresh / "config.json").read_text())
+    assert _same_config(tmp_path, fresh)
+
+
+def _same_config(a, b) -> bool:
+    """The two runs' configurations are one run's for the plan and the loader (resumes aside)."""
+    from ecim_ref import settings as S
+    return S.load_config(a) == S.load_config(b)
+
+
 @pytest.mark.parametrize("variant", C.VARIANTS)
 def test_smoke_run_of_every_variant_logs_its_modules(tmp_path, variant):
     tr = train(_cfg(variant, "stairs_up"), tmp_path, progress=False)
