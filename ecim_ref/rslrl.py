@@ -298,12 +298,32 @@ def plot_crosscheck(ours: dict, theirs: dict, path: Path, title: str, window: in
     return path
 
 
+def our_run(results: Path, tcfg) -> Path:
+    """The finished run of `tcfg` under a results folder (RESULTS/runs/ppo/<terrain>/seed<k>), so that
+    the cross-check reuses a committed run (e.g. the evidence set's) instead of training it again;
+    ValueError if it is missing, unfinished or of another configuration (execution settings aside)."""
+    from . import settings as S
+    from .sweep import EXEC_FIELDS
+    run = Path(results) / "runs" / "ppo" / tcfg.terrain / f"seed{tcfg.seed}"
+    if not (run / "metrics.csv").is_file():
+        raise ValueError(f"--ours: no run at {run}")
+    found = S.load_config(run)
+    if dataclasses.replace(found, **{f: getattr(tcfg, f) for f in EXEC_FIELDS}) != tcfg:
+        raise ValueError(f"--ours: {run} is a run of another configuration (give the same --budget and --set)")
+    if len(_read_csv(run / "metrics.csv")) < tcfg.resolved_budget().iterations:
+        raise ValueError(f"--ours: {run} is unfinished")
+    return run
+
+
 def crosscheck(out: Path, figure: Path, budget: str = "standard", seeds=(1, 2, 3), terrain: str = "flat",
                iterations: int = 0, num_envs: int = 0, nthread: int = 2, torch_threads: int = 2,
-               progress: bool = True) -> dict:
-    """Train ours and rsl_rl's PPO per seed (skipping finished runs), then plot and summarise."""
+               progress: bool = True, overrides=(), ours_from: Path | None = None) -> dict:
+    """Train ours and rsl_rl's PPO per seed (skipping finished runs), then plot and summarise.
+    `overrides` are `--set NAME=VALUE` settings of both; with `ours_from` (a results folder) our
+    runs are read from there instead of trained."""
     _require()
     from . import config as C
+    from . import settings as S
     from .train import train
     out = Path(out)
     ours, theirs = {}, {}
@@ -311,20 +331,25 @@ def crosscheck(out: Path, figure: Path, budget: str = "standard", seeds=(1, 2, 3
     for seed in seeds:
         tcfg = C.TrainConfig(variant="ppo", terrain=terrain, budget=budget, seed=seed, num_envs=num_envs,
                              iterations=iterations, nthread=nthread, torch_threads=torch_threads)
+        tcfg = S.validate(S.apply_overrides(tcfg, overrides))
         b = tcfg.resolved_budget()
         od = out / "ours" / f"seed{seed}"
-        if not (od / "metrics.csv").exists() or len(_read_csv(od / "metrics.csv")) < b.iterations:
+        if ours_from is not None:
+            od = our_run(ours_from, tcfg)
+        elif not (od / "metrics.csv").exists() or len(_read_csv(od / "metrics.csv")) < b.iterations:
             train(tcfg, od, resume=True, progress=progress, evaluator=None)
         ours[f"seed{seed}"] = _curve(_read_csv(od / "metrics.csv"))
         rd = out / "rsl_rl" / f"seed{seed}"
         if not (rd / "metrics.csv").exists() or len(_read_csv(rd / "metrics.csv")) < b.iterations:
             train_rslrl(dataclasses.replace(tcfg), rd, progress=progress)
         theirs[f"seed{seed}"] = _curve(_read_csv(rd / "metrics.csv"))
-    b = C.TrainConfig(budget=budget, num_envs=num_envs, iterations=iterations).resolved_budget()
+    b = tcfg.resolved_budget()
     title = (f"PPO on {terrain}: ecim_ref vs rsl_rl {_rsl_version()}, {b.num_envs} robots x {b.num_steps} steps x "
              f"{b.iterations} iterations, seeds {','.join(map(str, seeds))}")
     summary = summarize(ours, theirs)
     summary.update(budget=budget, terrain=terrain, seeds=list(seeds), num_envs=b.num_envs, num_steps=b.num_steps,
+                   settings=list(overrides), ours_from=None if ours_from is None else str(ours_from),
+                   actor_hidden=list(tcfg.ppo.actor_hidden), entropy_coef=tcfg.ppo.entropy_coef,
                    figure=str(figure), wall_s_this_call=time.perf_counter() - t_start, rsl_rl=_rsl_version())
     plot_crosscheck(ours, theirs, figure, title)
     text = json.dumps(_no_nan(summary), indent=2) + "\n"
@@ -365,12 +390,17 @@ def main(argv=None) -> int:
     c.add_argument("--torch-threads", type=int, default=2)
     c.add_argument("--out", type=Path, required=True)
     c.add_argument("--figure", type=Path, default=Path("docs/rslrl_crosscheck.png"))
+    c.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="a configuration field of both runs, e.g. ppo.actor_hidden=128,64,32 (repeatable)")
+    c.add_argument("--ours", type=Path, default=None, metavar="RESULTS",
+                   help="read our runs from RESULTS/runs/ppo/<terrain>/seed<k> (e.g. evidence) instead of training")
     c.add_argument("--no-progress", action="store_true")
     args = p.parse_args(argv)
     try:
         seeds = tuple(int(s) for s in args.seeds.split(","))
         r = crosscheck(args.out, args.figure, args.budget, seeds, args.terrain, args.iterations, args.num_envs,
-                       args.nthread, args.torch_threads, progress=not args.no_progress)
+                       args.nthread, args.torch_threads, progress=not args.no_progress, overrides=args.set,
+                       ours_from=args.ours)
     except (ImportError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

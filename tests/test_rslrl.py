@@ -76,3 +76,24 @@ def test_crosscheck_summary_and_figure(tmp_path):
     assert s["ours_final"]["seed1"] == pytest.approx(np.linspace(0, 10, 40)[-4:].mean())
     out = rslrl.plot_crosscheck(ours, theirs, tmp_path / "cc.png", "test")
     assert out.stat().st_size > 1000
+
+
+def test_crosscheck_reads_our_committed_runs_and_checks_their_configuration(tmp_path):
+    """--ours RESULTS: our curve is the committed run's metrics.csv (nothing of ours is trained);
+    a run of another configuration is a one-line error."""
+    from ecim_ref.train import train
+    sets = ["ppo.actor_hidden=16,16", "ppo.critic_hidden=16,16", "nthread=1", "torch_threads=1"]
+    from ecim_ref import settings as S
+    cfg = S.apply_overrides(C.TrainConfig(variant="ppo", terrain="flat", budget="smoke", seed=1), sets)
+    train(cfg, tmp_path / "res" / "runs" / "ppo" / "flat" / "seed1", progress=False)
+    s = rslrl.crosscheck(tmp_path / "cc", tmp_path / "cc.png", budget="smoke", seeds=(1,), nthread=1,
+                         torch_threads=1, progress=False, overrides=sets, ours_from=tmp_path / "res")
+    assert not (tmp_path / "cc" / "ours").exists() and (tmp_path / "cc" / "rsl_rl" / "seed1" / "metrics.csv").is_file()
+    assert s["iterations"] == C.BUDGETS["smoke"].iterations and s["actor_hidden"] == [16, 16]
+    assert (tmp_path / "cc.png").stat().st_size > 1000
+    with pytest.raises(ValueError, match="is a run of another configuration"):
+        rslrl.crosscheck(tmp_path / "cc2", tmp_path / "cc2.png", budget="smoke", seeds=(1,), nthread=1,
+                         torch_threads=1, progress=False, overrides=sets[:1], ours_from=tmp_path / "res")
+    with pytest.raises(ValueError, match="no run at"):
+        rslrl.crosscheck(tmp_path / "cc3", tmp_path / "cc3.png", budget="smoke", seeds=(2,), nthread=1,
+                         torch_threads=1, progress=False, overrides=sets, ours_from=tmp_path / "res")
