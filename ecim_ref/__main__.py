@@ -207,6 +207,7 @@ COMMANDS = {
     "reproduce": ("ecim_ref.reproduce", "train variants x terrains x seeds, then report"),
     "play": ("ecim_ref.play", "render a checkpoint's policy walking to a video"),
     "export": ("ecim_ref.export", "export a checkpoint's actor (TorchScript or ONNX)"),
+    "gait": ("ecim_ref.gait", "a policy's gait in numbers: base height, stance, duty, touch-downs, slip, foot pairing"),
 }
 """Every subcommand: name -> (module exposing add_arguments(parser) and run(args) -> int,
 or an adapter class above with the same two functions; one-line help)."""
