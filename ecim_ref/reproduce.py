@@ -377,6 +377,9 @@ def reproduce(budget: str = "standard", variants=None, terrains=None, seeds: int
     settings = [*plan_of(budget).overrides, *overrides]
     if settings:
         echo(f"settings (--set): {' '.join(settings)}")
+    for t, sets in plan_of(budget).terrain_overrides.items():
+        if any(r.cfg.terrain == t for r in plan):
+            echo(f"settings of {t} (--set): {' '.join(sets)}")
     echo(describe(plan))
     if calibration and any(r.status != "finished" for r in plan):
         echo("calibrating: 2 iterations of ppo and ecim and one evaluation at this size ...")
