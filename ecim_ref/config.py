@@ -315,6 +315,10 @@ class TrainConfig:
         return b
 
 
+EXEC_FIELDS = ("device", "nthread", "torch_threads", "engine")
+"""TrainConfig fields that do not make a run another run (it may resume on other threads or an engine)."""
+
+
 def to_dict(cfg) -> dict:
     """A JSON-ready dict of a (nested) config dataclass."""
     return dataclasses.asdict(cfg)

@@ -303,7 +303,7 @@ def our_run(results: Path, tcfg) -> Path:
     the cross-check reuses a committed run (e.g. the evidence set's) instead of training it again;
     ValueError if it is missing, unfinished or of another configuration (execution settings aside)."""
     from . import settings as S
-    from .sweep import EXEC_FIELDS
+    from .config import EXEC_FIELDS
     run = Path(results) / "runs" / "ppo" / tcfg.terrain / f"seed{tcfg.seed}"
     if not (run / "metrics.csv").is_file():
         raise ValueError(f"--ours: no run at {run}")

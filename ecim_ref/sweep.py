@@ -50,7 +50,7 @@ BASE = C.TrainConfig(variant="ecim", terrain="rough", budget="tiny")
 SHORTHANDS = ("variant", "terrain", "budget", "seed", "num_envs", "iterations", "nthread", "torch_threads", "device")
 EVAL_COLUMNS = ("reward", "pitch_rms", "joint_acc_rms_si", "acc_rms_si", "torque_rms_si")
 """Columns of the final evaluation row reported per point; the first ranks."""
-EXEC_FIELDS = ("device", "nthread", "torch_threads", "engine")
+EXEC_FIELDS = C.EXEC_FIELDS
 """Fields that do not make a run another run (a sweep may resume on other threads)."""
 
 

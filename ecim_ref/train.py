@@ -21,6 +21,7 @@ one. Files are written atomically (temp file + os.replace).
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import json
 import subprocess
@@ -242,6 +243,28 @@ class Trainer:
         atomic_write_text(self.out / CONFIG, json.dumps(d, indent=2, sort_keys=True) + "\n")
 
 
+def _finished_without_checkpoint(cfg: C.TrainConfig, out: Path):
+    """For `resume` without OUT/checkpoint.pt: None if OUT holds no logged iteration (start
+    afresh); a Trainer standing at the end if OUT holds the whole run as committed (slim
+    policy.pt, every metrics row, this configuration), so nothing is trained or overwritten;
+    CheckpointError if OUT holds iterations that cannot be resumed."""
+    metrics = out / METRICS
+    rows = len(metrics.read_text().splitlines()) - 1 if metrics.is_file() else 0
+    if rows <= 0:
+        return None
+    b = cfg.resolved_budget()
+    if not ((out / POLICY).is_file() and rows >= b.iterations):
+        raise CheckpointError(f"{out} holds {rows} logged iterations but no {CHECKPOINT}; refusing to overwrite "
+                              "them (restore the checkpoint, or remove the folder to start again)")
+    from .settings import load_config
+    found = load_config(out)
+    if dataclasses.replace(found, **{f: getattr(cfg, f) for f in C.EXEC_FIELDS}) != cfg:
+        raise CheckpointError(f"{out} holds a finished run of another configuration")
+    trainer = Trainer(cfg, out)
+    trainer.iteration, trainer.env_steps = b.iterations, b.iterations * b.num_envs * b.num_steps
+    return trainer
+
+
 def train(cfg: C.TrainConfig, out_dir: Path, resume: bool = False, progress: bool = True,
           stop_after: int | None = None, evaluator=None, on_iteration=None) -> Trainer:
     """Train one variant on one terrain; returns the trainer at the end.
@@ -251,8 +274,12 @@ def train(cfg: C.TrainConfig, out_dir: Path, resume: bool = False, progress: boo
     and at the end; `on_iteration(trainer, row)` after every iteration, once its
     evaluation and checkpoint are done (e.g. to move a progress bar).
     """
-    trainer = Trainer(cfg, out_dir)
     ck = Path(out_dir) / CHECKPOINT
+    if resume and not ck.exists():
+        finished = _finished_without_checkpoint(cfg, Path(out_dir))
+        if finished is not None:
+            return finished
+    trainer = Trainer(cfg, out_dir)
     if resume and ck.exists():
         trainer.load_state_dict(load_checkpoint(ck))
     trainer.write_config()

@@ -82,6 +82,24 @@ def test_a_resumed_run_keeps_its_first_commit_and_records_each_resume(tmp_path, 
     assert _same_config(tmp_path, fresh)
 
 
+def test_resume_of_a_committed_run_without_checkpoint_trains_nothing(tmp_path):
+    """A committed run keeps its slim policy, not its checkpoint: `train --resume` (the --plan
+    commands) must leave it as it is, and must refuse to overwrite a partial run's logs."""
+    from ecim_ref.train import POLICY
+    run = tmp_path / "run"
+    train(_cfg("ppo", "flat"), run, progress=False)
+    (run / CHECKPOINT).unlink()
+    before = {p.name: p.read_bytes() for p in run.iterdir()}
+    tr = train(_cfg("ppo", "flat"), run, resume=True, progress=False)
+    assert tr.iteration == C.BUDGETS["smoke"].iterations
+    assert {p.name: p.read_bytes() for p in run.iterdir()} == before  # nothing trained or rewritten
+    with pytest.raises(CheckpointError, match="another configuration"):
+        train(_cfg("ppo", "flat", seed=2), run, resume=True, progress=False)
+    (run / POLICY).unlink()
+    with pytest.raises(CheckpointError, match="holds 3 logged iterations but no checkpoint.pt; refusing"):
+        train(_cfg("ppo", "flat"), run, resume=True, progress=False)
+
+
 def _same_config(a, b) -> bool:
     """The two runs' configurations are one run's for the plan and the loader (resumes aside)."""
     from ecim_ref import settings as S
