@@ -359,7 +359,10 @@ def table2(a: Analysis) -> list[dict]:
             vals = [per[t] for t in ts if t in per]
             c = compare(a, ("ecim", "ppo"), tuple(t for t in ts if t in per), key, stat_pct)
             pv = PT.TABLE2[pkey][g] if pkey else None
-            out.append(dict(metric=label, key=key, group=g, ours=float(np.mean(vals)) if vals else math.nan,
+            # ours: the paired estimate over the seeds both variants have, the one the interval is
+            # about (it equals the mean of `vals` when the seed sets are equal)
+            ours = c["estimate"] if np.isfinite(c["estimate"]) else float(np.mean(vals)) if vals else math.nan
+            out.append(dict(metric=label, key=key, group=g, ours=ours,
                             ci_lo=c["lo"], ci_hi=c["hi"], bound=c["bound"], n_min=c["n_min"],
                             ours_min=min(vals, default=math.nan), ours_max=max(vals, default=math.nan),
                             terrains=" ".join(t for t in ts if t in per),

@@ -27,8 +27,11 @@ def main(root: Path) -> int:
     for t in a.terrains:
         if not {"ppo", "ecim"} <= {r.variant for r in a.runs if r.terrain == t}:
             continue
-        print(f"**{A.TERRAIN_LABEL[t]}**, seeds {', '.join(map(str, sorted({r.seed for r in a.runs if r.terrain == t})))}, "
-              f"{a.iterations(t)} iterations\n")
+        seeds = {v: sorted(r.seed for r in a.runs if (r.variant, r.terrain) == (v, t)) for v in ("ppo", "ecim")}
+        both = sorted(set(seeds["ppo"]) & set(seeds["ecim"]))
+        print(f"**{A.TERRAIN_LABEL[t]}**, {a.iterations(t)} iterations; PPO seeds {', '.join(map(str, seeds['ppo']))}, "
+              f"ECIM seeds {', '.join(map(str, seeds['ecim']))}; differences paired over seeds "
+              f"{', '.join(map(str, both))}\n")
         print("| metric | PPO | ECIM | ECIM − PPO [95 %] | |")
         print("|---|---|---|---|---|")
         for k in KEYS:

@@ -21,6 +21,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from ecim_ref import analysis as A
@@ -283,6 +284,22 @@ def test_terrains_may_differ_in_iterations_but_not_within_one(tmp_path):
     write_run(other, "ppo", "rough", 1, envs=ENVS + 1)
     with pytest.raises(ValueError, match="different robots x steps"):
         R.build_report(other)
+
+
+def test_table2_estimate_is_the_paired_one_when_seed_sets_differ(tmp_path):
+    """PPO with seeds 1-3 and ECIM with 1-2 (a set still being trained): Table 2's % change is
+    the paired estimate over seeds 1-2, the one its interval is about, not the means of all seeds."""
+    from ecim_ref.report_runs import load_runs
+    for s in (1, 2, 3):
+        write_run(tmp_path, "ppo", "flat", s)
+    for s in (1, 2):
+        write_run(tmp_path, "ecim", "flat", s)
+    a = A.analyse(load_runs(tmp_path))
+    row = next(r for r in A.table2(a) if r["key"] == "reward" and r["group"] == "overall")
+    ppo12 = np.mean([(39 + 8 * (s - 1)) / 40 for s in (1, 2)])  # finals 0.975, 1.175 (evaluations 38, 40)
+    assert row["ours"] == pytest.approx(100 * (1.2 - ppo12) / ppo12)  # ECIM's finals are 1.2, 1.2
+    assert row["ci_lo"] <= row["ours"] <= row["ci_hi"]
+    assert row["ours"] != pytest.approx(A.pct(a.mean("ecim", "flat", "reward"), a.mean("ppo", "flat", "reward")))
 
 
 def test_bad_results_dirs_give_clear_errors(tmp_path):
