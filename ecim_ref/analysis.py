@@ -39,9 +39,10 @@ What the paper leaves open and what we chose
   with the count ("k/N censored"); a difference or claim built on it gets the
   bound that `stats.bound` derives, and a verdict only if the bound cannot
   overturn it (`stats.verdict`).
-* Over seeds: mean, sample std (ddof 1) and the 95 % percentile bootstrap
-  interval (`stats`, 2000 resamples, seeded by the quantity's name). One seed
-  gives no interval: "1 seed: anecdote".
+* Over seeds: mean, sample std (ddof 1) and the 95 % bootstrap t interval
+  (`stats`: estimate +- t_(n-1) x the bootstrap standard error, 10000
+  resamples seeded by the quantity's name; for a mean or a paired difference
+  the paired t interval). One seed gives no interval: "1 seed: anecdote".
 * Paired differences: ECIM - PPO and each ablation - ECIM per terrain and
   metric, paired by seed (the seeds both variants have).
 * Table 2: % change = 100 (ECIM - PPO) / |PPO| per terrain on seed means; a

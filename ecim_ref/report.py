@@ -17,7 +17,7 @@ This module only renders: the numbers come from `analysis.py` (whose
 docstring states every choice: the final return and R* from the fixed-row
 evaluations of eval.csv, never the training episodes; Steps-to-R* censored
 "> budget" for a seed that never reaches R*, a mean with censored members
-printed as the lower bound "> X"; the 95 % percentile bootstrap over seeds,
+printed as the lower bound "> X"; the 95 % bootstrap t interval over seeds,
 paired by seed), the statistics from `stats.py`, the verdicts from
 `report_claims.py`, the figures from `report_figures.py`.
 * Cells: `mean [95 % interval] (paper)`; one seed: `mean (1 seed)`, an
@@ -34,7 +34,8 @@ paired by seed), the statistics from `stats.py`, the verdicts from
 References
 ----------
 Gong et al., ECIM paper, Sec. 4 (/work/shared/paper/ecim_paper.tex); Efron &
-Tibshirani, "An Introduction to the Bootstrap", 1993 (percentile interval).
+Tibshirani, "An Introduction to the Bootstrap", 1993 (bootstrap standard
+error and the standard interval).
 """
 from __future__ import annotations
 
@@ -225,7 +226,8 @@ def render_markdown(a: Analysis, figure_names, claim_rows: list[dict], diffs: li
           "printed `> X` with `k/N censored`.",
           "* Beside the paper: Pitch in rad, Acc in g, Torque as a fraction of 80 N·m; SI values in their own rows. "
           "Terrain level: the curriculum's mean row of the training robots over the final iterations.",
-          f"* Cells: `mean [95 % bootstrap interval] (paper)` over seeds ({a.n_boot} resamples, seeded); `(1 seed)`: "
+          f"* Cells: `mean [95 % interval] (paper)` over seeds: mean +- Student's t (n - 1 degrees of freedom) x the "
+          f"bootstrap standard error ({a.n_boot} resamples, seeded); `(1 seed)`: "
           f"an anecdote, no interval; `{NA}` = no data. Tables 2, 8 and 9 use the paper's six terrains only.", ""]
     L += list(served_lines)
     for v in a.variants:
@@ -334,7 +336,7 @@ def tables(a: Analysis, claim_rows: list[dict], diffs: list[dict]) -> dict:
 
 
 def build_report(results_dir, out_dir=None, r_star_fraction: float = A.R_STAR_FRACTION,
-                 final_fraction: float = A.FINAL_FRACTION, k_window: int | None = None, n_boot: int = 2000,
+                 final_fraction: float = A.FINAL_FRACTION, k_window: int | None = None, n_boot: int = A.S.N_BOOT,
                  served: dict | None = None) -> Path:
     """Write OUT/report.md, OUT/tables/*.csv and OUT/figures/*.png (default OUT =
     RESULTS_DIR/report; `results_dir` may be a list of directories, merged by

@@ -1,5 +1,6 @@
-"""The report's statistics, numpy only: percentile-bootstrap intervals over
-seeds, paired by seed, the bounds that censored values give, and verdicts.
+"""The report's statistics, numpy only: bootstrap intervals over seeds with
+Student's t quantile, paired by seed, the bounds that censored values give,
+and verdicts.
 
 Paper section
 -------------
@@ -15,8 +16,21 @@ What we chose
   compared with seed k of PPO). A bootstrap replicate draws n columns with
   replacement in every group independently (terrains are separate runs), and
   the statistic is evaluated on the replicate's column means.
-* Interval: the 95 % percentile interval of 2000 replicates (Efron &
-  Tibshirani 1993, ch. 13); point estimate: the statistic of the full means.
+* Interval: estimate +- t * se, the standard interval of Efron & Tibshirani
+  (1993, ch. 12-13) with Student's t in place of the normal quantile: se is
+  the standard deviation of the statistic over 10000 replicates, times
+  sqrt(n / (n - 1)) (the bootstrap's plug-in variance of a mean is
+  (n - 1) / n of the unbiased one), and t is the 97.5 % quantile of Student's
+  t with n - 1 degrees of freedom (`t_quantile`), n the fewest seeds of any
+  group. For one paired difference this is, up to the Monte Carlo error of
+  se (under 1 %), the textbook paired t interval; the bootstrap carries it
+  to every other statistic of the report (ratios, means over terrains, stds
+  over terrains) without a formula for each.
+  Why not the percentile interval: at our seed counts it is far too narrow.
+  Under a zero effect it excluded zero in 48 % of trials at 2 seeds, 29 % at
+  3 and 16 % at 5 (`scripts/bootstrap_coverage.py`; nominal 5 %): with 3
+  seeds its replicates cannot leave [min, max] of the sample.
+  Point estimate: the statistic of the full means.
   The generator is numpy's default, seeded by CRC32 of a key that names the
   quantity, so an interval does not depend on which other cells exist and the
   report is byte-identical from identical runs.
@@ -35,7 +49,10 @@ What we chose
 References
 ----------
 B. Efron and R. J. Tibshirani, "An Introduction to the Bootstrap", Chapman &
-Hall 1993 (ch. 13, the percentile interval).
+Hall 1993 (ch. 6, the bootstrap standard error; ch. 12-13, the standard and
+percentile intervals). M. Abramowitz and I. A. Stegun, "Handbook of
+Mathematical Functions", 1964, eq. 26.7.3-26.7.4 (Student's t for integer
+degrees of freedom).
 """
 from __future__ import annotations
 
@@ -44,10 +61,47 @@ import zlib
 
 import numpy as np
 
-N_BOOT = 2000
+N_BOOT = 10000
 LEVEL = 0.95
 SUPPORTED, CONTRADICTED, NOT_RESOLVED = "supported", "contradicted", "not resolved"
 ANECDOTE = "1 seed: anecdote"
+
+
+def t_cdf_two_sided(t: float, df: int) -> float:
+    """P(|T| <= t) for Student's T with integer df >= 1, in closed form
+    (Abramowitz & Stegun eqs. 26.7.3 (odd df) and 26.7.4 (even df))."""
+    if df < 1 or int(df) != df:
+        raise ValueError(f"degrees of freedom must be a positive integer, got {df}")
+    theta = math.atan(abs(t) / math.sqrt(df))
+    c2, s = math.cos(theta) ** 2, math.sin(theta)
+    if df % 2 == 0:  # sin(theta) (1 + 1/2 cos^2 + 1*3/(2*4) cos^4 + ... up to cos^(df-2))
+        term, total = 1.0, 1.0
+        for k in range(1, df // 2):
+            term *= c2 * (2 * k - 1) / (2 * k)
+            total += term
+        return s * total
+    if df == 1:
+        return 2 * theta / math.pi
+    # 2/pi (theta + sin cos (1 + 2/3 cos^2 + 2*4/(3*5) cos^4 + ... up to cos^(df-3)))
+    term, total = 1.0, 1.0
+    for k in range(1, (df - 1) // 2):
+        term *= c2 * (2 * k) / (2 * k + 1)
+        total += term
+    return 2 / math.pi * (theta + s * math.cos(theta) * total)
+
+
+def t_quantile(df: int, level: float = LEVEL) -> float:
+    """The t with P(|T| <= t) = level for Student's T with df degrees of
+    freedom (level 0.95: the 97.5 % quantile), by bisection on the closed form."""
+    lo, hi = 0.0, 1.0
+    while t_cdf_two_sided(hi, df) < level:
+        hi *= 2
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if t_cdf_two_sided(mid, df) < level else (lo, mid)
+        if hi - lo < 1e-12 * hi:
+            break
+    return 0.5 * (lo + hi)
 
 
 def rng_for(key: str) -> np.random.Generator:
@@ -56,7 +110,7 @@ def rng_for(key: str) -> np.random.Generator:
 
 
 def bootstrap(groups, stat, key: str, n_boot: int = N_BOOT, level: float = LEVEL):
-    """Percentile bootstrap of stat over seeds, paired within each group.
+    """Bootstrap t interval of stat over seeds, paired within each group.
 
     groups: a list of [V, n_g] arrays (the same V variants in every group).
     stat: maps a list of [..., V] arrays of column means (one per group) to an
@@ -81,8 +135,11 @@ def bootstrap(groups, stat, key: str, n_boot: int = N_BOOT, level: float = LEVEL
     b = b[np.isfinite(b)]
     if not b.size:
         return est, math.nan, math.nan, n_min
-    lo, hi = np.percentile(b, [50 * (1 - level), 50 * (1 + level)])
-    return est, float(lo), float(hi), n_min
+    if b.size < 2:
+        return est, math.nan, math.nan, n_min
+    se = float(np.std(b, ddof=1)) * math.sqrt(n_min / (n_min - 1))
+    half = t_quantile(n_min - 1, level) * se
+    return est, est - half, est + half, n_min
 
 
 def mean_ci(values, key: str, n_boot: int = N_BOOT, level: float = LEVEL):

@@ -1,10 +1,8 @@
 """ecim_ref/stats.py and the censoring rules of ecim_ref/analysis.py, by hand.
 
-Bootstrap cases whose percentile interval is known exactly: a sample of two
-values resamples to the means {a, (a+b)/2, b} with probabilities 1/4, 1/2,
-1/4, so its 95 % interval is [a, b]; [0, 0, 3] resamples to {0, 1, 2, 3} with
-probabilities 8, 12, 6, 1 in 27, so the 2.5th percentile is 0 and the 97.5th
-is 3 (P(mean <= 2) = 26/27 < 0.975).
+The interval is estimate +- t * se with a bootstrap se; for a mean or a paired
+difference it is, up to the Monte Carlo error of se, the paired t interval
+mean +- t_(n-1) s / sqrt(n), which the cases below compute by hand.
 """
 
 import math
@@ -17,26 +15,54 @@ from ecim_ref import stats as S
 from ecim_ref.report_runs import Run
 
 
+def test_t_quantile_by_hand():
+    # df 1 is Cauchy: P(|T| <= t) = 2 atan(t) / pi, so t = tan(0.475 pi) = 12.706
+    assert S.t_quantile(1) == pytest.approx(math.tan(0.475 * math.pi), rel=1e-9)
+    # df 2: P(|T| <= t) = t / sqrt(2 + t^2), so t = sqrt(2 L^2 / (1 - L^2)) = 4.303
+    assert S.t_quantile(2) == pytest.approx(math.sqrt(2 * 0.95**2 / (1 - 0.95**2)), rel=1e-9)
+    # printed tables: 3.182 (df 3), 2.571 (df 5), 2.228 (df 10); the normal's 1.960 in the limit
+    assert [round(S.t_quantile(d), 3) for d in (3, 5, 10)] == [3.182, 2.571, 2.228]
+    assert S.t_quantile(2000) == pytest.approx(1.960, abs=2e-3)
+    with pytest.raises(ValueError):
+        S.t_cdf_two_sided(1.0, 0)
+
+
 def test_mean_interval_by_hand():
-    assert S.mean_ci([0.0, 10.0], "k") == (5.0, 0.0, 10.0)
-    assert S.mean_ci([0.0, 0.0, 3.0], "k") == (1.0, 0.0, 3.0)
+    # [0, 10]: mean 5, s / sqrt(n) = 5, t_1 = 12.706: 5 +- 63.5
+    est, lo, hi = S.mean_ci([0.0, 10.0], "k")
+    assert est == 5.0 and hi - est == pytest.approx(est - lo) and hi - est == pytest.approx(63.53, rel=0.03)
     est, lo, hi = S.mean_ci([2.0, 2.0, 2.0], "k")
     assert est == lo == hi == pytest.approx(2.0)  # no spread, no interval width
 
 
 def test_paired_difference_interval_excludes_zero():
-    # a - b = 2, 3, 4 in every seed: every resampled mean lies in [2, 4]
+    # a - b = 2, 3, 4: mean 3, s / sqrt(3) = 0.577, t_2 = 4.303: 3 +- 2.48, above zero
     est, lo, hi, n = S.paired_difference([3.0, 4.0, 5.0], [1.0, 1.0, 1.0], "d")
-    assert (est, n) == (3.0, 3) and 2.0 <= lo < hi <= 4.0
+    assert (est, n) == (3.0, 3) and hi - est == pytest.approx(2.484, rel=0.05) and lo > 0
     assert S.verdict(est, lo, hi, "=", +1, n) == (S.SUPPORTED, "interval excludes zero")
     assert S.verdict(est, lo, hi, "=", -1, n)[0] == S.CONTRADICTED
 
 
 def test_paired_difference_interval_spans_zero():
-    # a - b = -1, +1: the resampled means are -1, 0, +1, so the interval is [-1, 1]
+    # a - b = -1, +1: mean 0, spans zero; and 1, 2 (same sign in both seeds): 1.5 +- 12.706 * 0.5 still spans
+    # it, where the percentile interval [1, 2] would have called it resolved
     est, lo, hi, n = S.paired_difference([1.0, 3.0], [2.0, 2.0], "d")
-    assert (est, lo, hi, n) == (0.0, -1.0, 1.0, 2)
+    assert (est, n) == (0.0, 2) and lo < 0 < hi
     assert S.verdict(est, lo, hi, "=", +1, n) == (S.NOT_RESOLVED, "interval spans zero")
+    est, lo, hi, n = S.paired_difference([1.0, 2.0], [0.0, 0.0], "d")
+    assert lo == pytest.approx(1.5 - 6.35, rel=0.03) and S.verdict(est, lo, hi, "=", +1, n)[0] == S.NOT_RESOLVED
+
+
+@pytest.mark.parametrize("n", [2, 3, 5])
+def test_a_zero_effect_is_rarely_called_resolved(n):
+    # 300 samples of n paired differences from N(0, 1): a 95 % interval excludes zero in about 5 % of them
+    # (the percentile interval did so in 48 %, 29 % and 16 %: scripts/bootstrap_coverage.py)
+    rng = np.random.default_rng(n)
+    hits = 0
+    for t in range(300):
+        _, lo, hi, _ = S.paired_difference(rng.normal(size=n), np.zeros(n), f"null{t}", n_boot=500)
+        hits += lo > 0 or hi < 0
+    assert hits / 300 < 0.10
 
 
 def test_pairing_is_by_seed_not_by_sample():

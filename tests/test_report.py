@@ -86,6 +86,14 @@ def results(tmp_path_factory):
     return root, md
 
 
+def _cell(text, prefix, suffix):
+    """(lo, hi) of the report cell `prefix lo, hi]suffix`."""
+    line = next(x for x in text.splitlines() if x.startswith(prefix))
+    lo, hi = line[len(prefix):].split("]")[0].split(", ")
+    assert line[len(prefix):].split("]", 1)[1].startswith(suffix)
+    return float(lo), float(hi)
+
+
 def _csv(path):
     with open(path, newline="") as f:
         return list(csv.DictReader(f))
@@ -114,7 +122,9 @@ def test_final_return_r_star_and_censored_steps_by_hand(results):
     summ = {(r["variant"], r["terrain"], r["metric"]): r for r in _csv(root / "report/tables/summary.csv")}
     s = summ["ppo", "flat", "steps_to_r_star"]
     assert (float(s["mean"]), s["n"], s["n_censored"], s["bound"]) == (38, "2", "1", ">")
-    assert (float(s["ci_lo"]), float(s["ci_hi"])) == (36, 40) and s["paper"] == "1241.42"
+    # 36, 40: 38 +- t_1 (12.706) x s / sqrt(2) (2) = 38 +- 25.4 (the bootstrap se within 3 %)
+    assert 38 - float(s["ci_lo"]) == pytest.approx(25.41, rel=0.03) and s["paper"] == "1241.42"
+    assert float(s["ci_hi"]) - 38 == pytest.approx(38 - float(s["ci_lo"]))
     # the window's mean of the other metrics: pitch (0.10 - 0.01 + 0.10 + 0.01) / 2
     assert float(rows["ppo", "flat", "1"]["pitch_rms"]) == pytest.approx(0.10)
 
@@ -122,14 +132,18 @@ def test_final_return_r_star_and_censored_steps_by_hand(results):
 def test_tables_hold_hand_computed_values(results):
     root, md = results
     text = md.read_text()
-    # Table 3 (PPO): Pitch RMS on Flat: mean 0.11 [0.10, 0.12], paper 0.0862; Steps: "> 38.0" with 1 censored
-    assert "| Pitch RMS [rad] | 0.1100 [0.1000, 0.1200] (0.0862) |" in text
-    assert "| Steps-to-R* [iterations] | > 38.0 [36.0, 40.0] (1/2 censored) (1241.42) |" in text
+    # Table 3 (PPO), Flat: Pitch RMS 0.10, 0.12: 0.11 +- t_1 (12.706) x 0.01 = [-0.0171, 0.2371], paper 0.0862;
+    # Steps 40 (censored), 36: "> 38.0", 38 +- 12.706 x 2 = [12.6, 63.4] (the bootstrap se within 1 %)
+    lo, hi = _cell(text, "| Pitch RMS [rad] | 0.1100 [", " (0.0862) |")
+    assert lo == pytest.approx(-0.0171, abs=2e-3) and hi == pytest.approx(0.2371, abs=2e-3)
+    lo, hi = _cell(text, "| Steps-to-R* [iterations] | > 38.0 [", " (1/2 censored) (1241.42) |")
+    assert lo == pytest.approx(12.6, abs=0.5) and hi == pytest.approx(63.4, abs=0.5)
     # Table 8: AG(MCRF, Pitch) = ecim - minus_mcrf on flat = 0.06 - 0.08; paired by seed: -0.03, -0.01
     t8 = {(r["module"], r["metric"]): r for r in _csv(root / "report/tables/table8.csv")}
+    # -0.02 +- 12.706 x 0.01
     assert float(t8["MCRF", "pitch_rms"]["ag"]) == pytest.approx(-0.02) and t8["MCRF", "pitch_rms"]["n_terrains"] == "1"
-    assert float(t8["MCRF", "pitch_rms"]["ci_lo"]) == pytest.approx(-0.03)
-    assert float(t8["MCRF", "pitch_rms"]["ci_hi"]) == pytest.approx(-0.01)
+    assert float(t8["MCRF", "pitch_rms"]["ci_lo"]) == pytest.approx(-0.02 - 0.1271, rel=0.01)
+    assert float(t8["MCRF", "pitch_rms"]["ci_hi"]) == pytest.approx(-0.02 + 0.1271, rel=0.01)
     assert t8["MCRF", "pitch_rms"]["paper"] == "-0.0077"
     # AG(MCRF, Steps) = ecim - minus_mcrf = (22 - 40, 24 - 40): -17, an upper bound (minus_mcrf is censored)
     assert float(t8["MCRF", "steps_to_r_star"]["ag"]) == -17 and t8["MCRF", "steps_to_r_star"]["bound"] == "<"
@@ -142,26 +156,32 @@ def test_tables_hold_hand_computed_values(results):
     assert float(t2["Pitch Angle RMS (%)", "overall"]["ours"]) == pytest.approx(
         (-100 * 0.05 / 0.11 - 100 * 0.085 / 0.13) / 2, rel=1e-5)
     assert t2["Pitch Angle RMS (%)", "overall"]["paper"] == "-26.3"
-    assert float(t2["Pitch Angle RMS (%)", "simple"]["ci_hi"]) < 0  # every seed pair has ECIM below PPO
+    # every seed pair has ECIM below PPO, yet with 2 seeds the interval reaches above zero: the replicates of
+    # the flat % change are -50, -45.45, -41.67 with probabilities 1/4, 1/2, 1/4 (sd 2.952), so the
+    # half-width is 12.706 x 2.952 x sqrt(2) = 53.05
+    simple = t2["Pitch Angle RMS (%)", "simple"]
+    assert float(simple["ci_hi"]) - float(simple["ours"]) == pytest.approx(53.05, rel=0.01) and float(simple["ci_hi"]) > 0
 
 
 def test_paired_differences_by_hand(results):
     root, md = results
     d = {(r["terrain"], r["metric"], r["comparison"]): r for r in _csv(root / "report/tables/differences.csv")}
-    # reward on flat: ECIM - PPO per seed = 1.2 - 0.975, 1.2 - 1.175 -> mean 0.125, interval [0.025, 0.225]
+    # reward on flat: ECIM - PPO per seed = 1.2 - 0.975, 1.2 - 1.175 -> 0.125 +- t_1 (12.706) x 0.1: spans zero
     r = d["flat", "reward", "ecim - ppo"]
-    assert float(r["diff"]) == pytest.approx(0.125) and r["n_pairs"] == "2" and r["sign"] == "+"
-    assert (float(r["ci_lo"]), float(r["ci_hi"])) == (pytest.approx(0.025), pytest.approx(0.225))
-    # reward on rough: 0.9 - 0.975, 1.3 - 1.175 -> [-0.075, +0.125]: spans zero
+    assert float(r["diff"]) == pytest.approx(0.125) and r["n_pairs"] == "2" and r["sign"] == "open"
+    assert float(r["ci_hi"]) - 0.125 == pytest.approx(1.2706, rel=0.01) == 0.125 - float(r["ci_lo"])
+    # reward on rough: 0.9 - 0.975, 1.3 - 1.175 -> 0.025 +- 12.706 x 0.1: spans zero
     r = d["rough", "reward", "ecim - ppo"]
-    assert (float(r["ci_lo"]), float(r["ci_hi"])) == (pytest.approx(-0.075), pytest.approx(0.125))
+    assert float(r["ci_hi"]) - 0.025 == pytest.approx(1.2706, rel=0.01)
     assert r["sign"] == "open" and r["why"] == "interval spans zero"
-    # steps on flat: 22 - 40 (ppo censored), 24 - 36: -15, an upper bound; the interval excludes zero
+    # steps on flat: 22 - 40 (ppo censored), 24 - 36: -15 +- 12.706 x 3, an upper bound that spans zero
     r = d["flat", "steps_to_r_star", "ecim - ppo"]
-    assert (float(r["diff"]), r["bound"], r["sign"]) == (-15, "<", "-")
-    # the ablation minus ECIM: Steps 40 - 22, 40 - 24 = +17, a lower bound (the ablation is censored)
+    assert (float(r["diff"]), r["bound"], r["sign"]) == (-15, "<", "open")
+    # the ablation minus ECIM: Steps 40 - 22, 40 - 24 = +17 +- 12.706 x 1 = [4.3, 29.7], a lower bound (the
+    # ablation is censored) that excludes zero
     r = d["flat", "steps_to_r_star", "ecim_minus_mcrf - ecim"]
     assert (float(r["diff"]), r["bound"], r["sign"]) == (17, ">", "+")
+    assert float(r["ci_lo"]) == pytest.approx(17 - 12.706, rel=0.02)
     assert ("rough", "reward", "ecim_minus_mcrf - ecim") not in d  # no minus-MCRF runs on rough
     assert "### Rough" in md.read_text() and "| Metric | ecim - ppo | ecim_minus_mcrf - ecim |" in md.read_text()
 
@@ -183,17 +203,20 @@ def test_claims_have_verdicts_from_intervals(results):
     assert f"{ENVS} robots × {STEPS} steps × {IT} iterations = {ENVS * STEPS * IT:,} env steps" in lines[2]
     assert "98,304,000" in lines[2] and "**This is not a reproduction of the paper's numbers" in lines[2]
     claims = {r["claim"]: r for r in _csv(md.parent / "tables/claims.csv")}
-    flat = claims["ECIM's reward is higher than PPO's on Flat"]
-    assert (flat["verdict"], flat["seeds"], flat["paper"]) == ("supported", "2", "ECIM > PPO (simple: +10.5 %)")
+    flat = claims["ECIM's reward is higher than PPO's on Flat"]  # higher in both seeds, but 2 seeds resolve little
+    assert (flat["verdict"], flat["seeds"], flat["paper"]) == ("not resolved", "2", "ECIM > PPO (simple: +10.5 %)")
     rough = claims["ECIM's reward is higher than PPO's on Rough"]
     assert (rough["verdict"], rough["why"]) == ("not resolved", "interval spans zero")
-    # pitch is lower for ECIM in every seed pair on both terrains: supported, and -26.3 % is not in our interval
+    # pitch is lower for ECIM in every seed pair on both terrains: -55.4 %, its se from the flat (2.952, above)
+    # and rough (0.843) replicates: 12.706 x sqrt(2) x sqrt(2.952^2 + 0.843^2) / 2 = 27.6, so [-83.0, -27.8]:
+    # supported, and -26.3 % is (just) not in our interval
     pitch = claims["Table 2 overall Pitch Angle RMS: ECIM vs PPO -26.3 %"]
     assert (pitch["verdict"], pitch["paper_in_interval"]) == ("supported", "no")
     # average Steps-to-R*: both sides have censored seeds, so only a bound is known in neither direction
     steps = claims["ECIM's average Steps-to-R* is 35.2 % below PPO's"]
     assert steps["verdict"] == "not resolved" and steps["ours"].startswith("-")
-    assert claims["ECIM_minus_MCRF's average Pitch RMS is above ECIM's"]["verdict"] == "supported"  # +0.02 [0.01, 0.03]
+    # +0.03, +0.01: +0.02 +- 12.706 x 0.01 spans zero
+    assert claims["ECIM_minus_MCRF's average Pitch RMS is above ECIM's"]["verdict"] == "not resolved"
     mcrf = claims["MCRF has the strongest AG on Pitch RMS (most negative)"]
     assert (mcrf["verdict"], mcrf["why"]) == ("not resolved", "no data")  # needs the AECPOM and IMDEEM ablations
     assert {c["verdict"] for c in claims.values()} <= {"supported", "contradicted", "not resolved"}
