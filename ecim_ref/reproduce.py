@@ -284,40 +284,45 @@ def _evals_left(done: int, b: C.Budget) -> int:
 
 
 def calibrate(plan: list[PlannedRun]) -> dict:
-    """Seconds per iteration of ppo and ecim, per evaluation and per run setup, at the plan's size."""
+    """terrain -> seconds per iteration of ppo and ecim, per evaluation and per run setup, at the plan's
+    size, for each terrain with an unfinished run (rough ground's collection is slower than flat's)."""
     from .evaluate import make_evaluator
     from .train import Trainer
-    ref = plan[0].cfg
     out = {}
     with tempfile.TemporaryDirectory(prefix="ecim_calibrate_") as tmp:
-        for v in ("ppo", "ecim"):  # the plan's settings (--set) kept, ECIM's from an ecim run if there is one
-            ecim = None if v == "ppo" else next((r.cfg.ecim for r in plan if r.cfg.variant == "ecim"),
-                                                C.variant_config(v))
-            cfg = dataclasses.replace(ref, variant=v, seed=1, ecim=ecim)
-            t0 = time.perf_counter()
-            tr = Trainer(cfg, Path(tmp) / v)
-            t1 = time.perf_counter()
-            tr.iterate()
-            t2 = time.perf_counter()
-            tr.iterate()
-            out[v] = time.perf_counter() - t2
-            out.setdefault("setup", t1 - t0)
-            if v == "ppo":
-                t3 = time.perf_counter()
-                make_evaluator()(tr)
-                out["eval"] = time.perf_counter() - t3
+        for r in plan:
+            if r.status == "finished" or r.cfg.terrain in out:
+                continue
+            ref, cal = r.cfg, {}
+            for v in ("ppo", "ecim"):  # the run's settings (--set) kept, ECIM's from an ecim run if there is one
+                ecim = None if v == "ppo" else next((q.cfg.ecim for q in plan if q.cfg.variant == "ecim"),
+                                                    C.variant_config(v))
+                cfg = dataclasses.replace(ref, variant=v, seed=1, ecim=ecim)
+                t0 = time.perf_counter()
+                tr = Trainer(cfg, Path(tmp) / ref.terrain / v)
+                t1 = time.perf_counter()
+                tr.iterate()
+                t2 = time.perf_counter()
+                tr.iterate()
+                cal[v] = time.perf_counter() - t2
+                cal.setdefault("setup", t1 - t0)
+                if v == "ppo":
+                    t3 = time.perf_counter()
+                    make_evaluator()(tr)
+                    cal["eval"] = time.perf_counter() - t3
+            out[ref.terrain] = cal
     return out
 
 
 def estimate(plan: list[PlannedRun], cal: dict) -> tuple[float, int, int]:
-    """(seconds, iterations left, evaluations left) of the unfinished runs."""
+    """(seconds, iterations left, evaluations left) of the unfinished runs; cal as `calibrate` returns it."""
     secs, its, evs = 0.0, 0, 0
     for r in plan:
         if r.status == "finished":
             continue
-        b = r.cfg.resolved_budget()
+        b, c = r.cfg.resolved_budget(), cal[r.cfg.terrain]
         left, ev = b.iterations - r.done, _evals_left(r.done, b)
-        secs += cal["setup"] + left * cal["ppo" if r.cfg.variant == "ppo" else "ecim"] + ev * cal["eval"]
+        secs += c["setup"] + left * c["ppo" if r.cfg.variant == "ppo" else "ecim"] + ev * c["eval"]
         its, evs = its + left, evs + ev
     return secs, its, evs
 
@@ -382,12 +387,13 @@ def reproduce(budget: str = "standard", variants=None, terrains=None, seeds: int
             echo(f"settings of {t} (--set): {' '.join(sets)}")
     echo(describe(plan))
     if calibration and any(r.status != "finished" for r in plan):
-        echo("calibrating: 2 iterations of ppo and ecim and one evaluation at this size ...")
+        echo("calibrating: 2 iterations of ppo and ecim and one evaluation at this size, per terrain ...")
         cal = calibrate(plan)
         secs, its, evs = estimate(plan, cal)
-        echo(f"estimated wall time: {_hms(secs)} ({its:,} iterations and {evs} evaluations left; ppo "
-             f"{cal['ppo']:.2f} s/it, ecim {cal['ecim']:.2f} s/it, evaluation {cal['eval']:.1f} s, "
-             f"run setup {cal['setup']:.1f} s, on this machine)")
+        per = "; ".join(f"{t}: ppo {c['ppo']:.2f} s/it, ecim {c['ecim']:.2f} s/it, evaluation {c['eval']:.1f} s"
+                        for t, c in cal.items())
+        echo(f"estimated wall time: {_hms(secs)} ({its:,} iterations and {evs} evaluations left; {per}; run setup "
+             f"{next(iter(cal.values()))['setup']:.1f} s, on this machine)")
     if not run_plan(plan, progress, stop_after_runs, stop_after_iterations):
         echo("stopped before the plan was complete; run the same command again to resume")
         return None

@@ -67,3 +67,17 @@ def test_two_planned_runs_in_two_directories_merge_into_one_report(capsys, tmp_p
     assert "ppo/flat/seed1 is in both" in err and len(err.strip().splitlines()) == 1
     assert cli(["report", str(dirs["ppo"]), str(dirs["ecim"])]) == 2
     assert "needs --out" in capsys.readouterr().err and not (tmp_path / "x").exists()
+
+
+def test_the_wall_time_estimate_uses_each_terrains_calibration(tmp_path):
+    from ecim_ref.reproduce import _evals_left, estimate
+    plan = make_plan("standard", variants=["ppo", "ecim"], terrains=["flat", "rough"], seeds=1, out=tmp_path)
+    flat_ppo = next(r for r in plan if r.name == "ppo/flat/seed1")
+    flat_ppo.status, rough_ecim = "finished", next(r for r in plan if r.name == "ecim/rough/seed1")
+    rough_ecim.done, rough_ecim.status = 600, "partial"
+    cal = {"flat": dict(ppo=1.0, ecim=2.0, eval=10.0, setup=5.0), "rough": dict(ppo=3.0, ecim=4.0, eval=20.0, setup=5.0)}
+    # left: ecim/flat 500 its (10 evaluations), ppo/rough 1000 (20), ecim/rough 400 (8: 650, 700, ..., 1000)
+    assert _evals_left(600, rough_ecim.cfg.resolved_budget()) == 8
+    secs, its, evs = estimate(plan, cal)
+    assert (its, evs) == (500 + 1000 + 400, 10 + 20 + 8)
+    assert secs == pytest.approx(3 * 5.0 + 500 * 2.0 + 10 * 10.0 + 1000 * 3.0 + 20 * 20.0 + 400 * 4.0 + 8 * 20.0)
