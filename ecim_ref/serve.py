@@ -4,8 +4,8 @@ training beyond a provenance check.
 Paper section
 -------------
 Sec. 4.1 (the protocol, the periodic clean evaluations) and Sec. 4.2 (the
-metrics). The plan of runs is `reproduce.PLANS` (the evidence set is
-`reproduce.EVIDENCE`); the report is `report.py`'s.
+metrics). The plan of runs is `plan.PLANS` (the evidence set is
+`plan.EVIDENCE`); the report is `report.py`'s.
 
 What it does, and the choices
 -----------------------------
@@ -35,7 +35,7 @@ What it does, and the choices
 * The plan says which runs to expect: one not there yet is listed "not yet
   run" (the set is produced over several sittings), a partial one with its
   iterations; a folder of another configuration is an error
-  (`reproduce.refresh_status`). Every number is computed before anything is
+  (`plan.refresh_status`). Every number is computed before anything is
   written; report.md is written last.
 
 References
@@ -169,8 +169,8 @@ def _status_rows(plan, optional=()) -> list[dict]:
 def serve(plan, out=None, check_iterations: int = CHECK_ITERATIONS, eval_seed: int = FRESH_EVAL_SEED,
           echo=print, optional=()) -> Path:
     """`reproduce.sh --quick`: report, fresh evaluations and provenance check of the runs of `plan`
-    (reproduce.make_plan, reading the evidence folder); returns report.md's path. `optional`: the
-    plan's optional terrains (reproduce.Plan.optional), marked so in the status table."""
+    (plan.make_plan, reading the evidence folder); returns report.md's path. `optional`: the
+    plan's optional terrains (plan.Plan.optional), marked so in the status table."""
     from .evaluate import EVAL_SEED
     from .report import build_report, provenance_line
     from .report_runs import load_runs

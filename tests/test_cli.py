@@ -92,7 +92,7 @@ def test_bad_configuration_values_give_one_line_errors_exit_2_before_any_simulat
 
 
 def test_reproduce_passes_settings_to_every_run_and_ecim_ones_to_the_ecim_variants(tmp_path):
-    from ecim_ref.reproduce import make_plan
+    from ecim_ref.plan import make_plan
     plan = make_plan("smoke", out=tmp_path, overrides=["env.push_robots=false", "ecim.beta_max=0.02"])
     assert {r.cfg.variant for r in plan} == {"ppo", "ecim"}
     for r in plan:

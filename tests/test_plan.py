@@ -9,7 +9,7 @@ import pytest
 from conftest import ROOT
 from ecim_ref.__main__ import main as cli
 from ecim_ref.reproduce import main as reproduce_main
-from ecim_ref.reproduce import make_plan
+from ecim_ref.plan import make_plan
 
 
 def _plan(capsys, *args) -> list[str]:

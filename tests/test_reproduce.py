@@ -11,7 +11,8 @@ from pathlib import Path
 import pytest
 
 from ecim_ref import config as C
-from ecim_ref.reproduce import make_plan, reproduce
+from ecim_ref.plan import make_plan
+from ecim_ref.reproduce import reproduce
 
 ROOT = Path(__file__).resolve().parents[1]
 FIGS = ["fig5_reward_curves.png", "fig6_reward_heatmaps.png", "fig7_pitch_rms.png", "fig8_joint_acc_rms.png",
@@ -165,7 +166,7 @@ def test_train_calls_on_iteration_after_evaluation_and_checkpoint(tmp_path):
 
 # ---------------------------------------------------------------- the evidence plan, --quick, --tiny
 def test_the_standard_plan_is_exactly_the_evidence_set(tmp_path):
-    from ecim_ref.reproduce import EVIDENCE, PLANS
+    from ecim_ref.plan import EVIDENCE, PLANS
     plan = make_plan("standard", out=tmp_path)
     want = {(v, "flat", s) for v in C.VARIANTS for s in (1, 2, 3)}
     want |= {(v, t, s) for v in ("ppo", "ecim") for t in ("rough", "stairs_up") for s in (1, 2, 3)}
@@ -300,9 +301,9 @@ def test_bad_input_to_quick_and_standard_is_one_line_and_writes_nothing(tmp_path
 
 
 def test_the_committed_evidence_belongs_to_the_standard_plan():
-    """Every run committed under evidence/ is a run of reproduce.EVIDENCE with its configuration
+    """Every run committed under evidence/ is a run of plan.EVIDENCE with its configuration
     (make_plan raises on a folder of another configuration), so --quick can serve it."""
-    from ecim_ref.reproduce import EVIDENCE_DIR
+    from ecim_ref.plan import EVIDENCE_DIR
     if not (EVIDENCE_DIR / "runs").is_dir():
         pytest.skip("no evidence committed yet")
     plan = make_plan("standard", out=EVIDENCE_DIR)

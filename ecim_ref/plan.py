@@ -1,0 +1,262 @@
+"""The plans of runs (variants x terrains x seeds) that `reproduce` trains and
+`--quick` serves, each run's folder and status, and `--plan`'s commands.
+
+Paper section
+-------------
+Sec. 4.1 (protocol: 2048 robots, 2000 iterations, evaluation every 50, six
+terrains) and Sec. 4.4 (five variants). `reproduce.py` trains a plan,
+`serve.py` serves a committed one.
+
+What the paper leaves open and what we chose
+--------------------------------------------
+* The plans (PLANS), one per budget, each defined once here: per terrain the
+  variants it trains, the seeds 1..N, the thread counts and the `--set`
+  settings of every run. `--standard` (the default) is the evidence set
+  (EVIDENCE, issue 11): flat ground with all five variants, rough (the
+  medium terrain) and stairs_up (the complex one, optional: "if the time
+  allows") with PPO and ECIM, seeds 1, 2, 3, at the standard budget (flat
+  ground stopped at 500 iterations, EVIDENCE's reason), with the 128-64-32
+  actor and critic for every variant (a CPU budget choice; the paper's is
+  512-256-128). The committed evidence/ folder holds this plan's
+  runs, and `--quick` reads it to know what to find. `--tiny` (128 robots x
+  24 steps x 12 iterations) and `--paper` run all five variants on the
+  paper's six terrains (1 and 3 seeds); `--smoke` (for CI) PPO and ECIM on
+  flat and rough, 1 seed. `--seeds N` runs seeds 1..N; `--variants` and
+  `--terrains` pick from the plan (a terrain the plan lacks gets every variant
+  of the plan). The size of every run comes from `config.BUDGETS`; OUT
+  defaults to results/<budget>.
+* A run is finished when its metrics.csv has the budget's iterations and its
+  config.json equals the one this plan would write (the execution-only keys
+  device, nthread and torch_threads and the recorded code version aside; the
+  plan's configuration includes its settings and any `--set NAME=VALUE`). A
+  run folder with another configuration is an error, never silently mixed in
+  (`refresh_status`).
+* Beyond one machine: `--plan` trains nothing and prints the plan as one
+  shell command per line (`plan_commands`): `python -m ecim_ref train` with
+  the run's variant, terrain, seed, budget, threads, device, engine and
+  `--set` settings, `--out OUT/runs/<variant>/<terrain>/seed<k> --resume`.
+  Each line is a resumable run of its own folder with the very configuration
+  this plan checks (refresh_status finds it finished), so GNU parallel, a
+  Slurm job array or submitit can spread the lines over machines or GPUs;
+  `python -m ecim_ref report DIR1 DIR2 ... --out R` merges the results
+  directories afterwards.
+* `--engine` (batch, warp, auto: warp with a CUDA `--device`) is an
+  execution key like the device: a run trained on one engine is the same run
+  of the plan on the other (EXEC_KEYS), never bit-identical to it.
+
+References
+----------
+Gong et al., ECIM paper, Sec. 4.1 and 4.4; Rudin et al., CoRL 2021.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from . import config as C
+from . import settings as S
+
+PAPER_TERRAINS = C.PAPER_TERRAINS  # the one definition lives in config.py
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What a budget's plan trains."""
+
+    runs: dict
+    """terrain -> the variants trained on it, in run order."""
+    seeds: int
+    """seeds 1..seeds of every (variant, terrain)."""
+    threads: int = 2
+    """physics and torch threads of every run."""
+    overrides: tuple = ()
+    """`--set NAME=VALUE` settings of every run (`ecim.*`: the ECIM variants only)."""
+    optional: tuple = ()
+    """terrains that may stay unrun ("if the time allows")."""
+    terrain_overrides: dict = field(default_factory=dict)
+    """terrain -> `--set` settings of that terrain's runs, after `overrides` (the user's come last)."""
+
+
+EVIDENCE = Plan(runs={"flat": C.VARIANTS, "rough": ("ppo", "ecim"), "stairs_up": ("ppo", "ecim")}, seeds=3,
+                overrides=("ppo.actor_hidden=128,64,32", "ppo.critic_hidden=128,64,32"), optional=("stairs_up",),
+                terrain_overrides={"flat": ("iterations=500",)})
+"""The evidence set (issue 11), trained by `--standard` and served from evidence/ by `--quick`.
+Flat ground stops at 500 iterations: PPO's evaluation reward there had reached 97 % of its
+1000-iteration value (evidence/README.md), and the set then fits the machine's 16 hours."""
+EVIDENCE_DIR = Path(__file__).resolve().parents[1] / "evidence"
+"""The committed evidence: EVIDENCE_DIR/runs/<variant>/<terrain>/seed<k>/."""
+ALL = Plan(runs={t: C.VARIANTS for t in PAPER_TERRAINS}, seeds=1)
+"""Every variant on the paper's six terrains (the plan of a budget without one of its own)."""
+PLANS = {
+    "smoke": Plan(runs={"flat": ("ppo", "ecim"), "rough": ("ppo", "ecim")}, seeds=1, threads=1),
+    "tiny": ALL,
+    "standard": EVIDENCE,
+    "paper": dataclasses.replace(ALL, seeds=3),
+}
+"""The plan of each budget (threads 1 for smoke's 8 robots: more threads only cost there, and on a
+busy 2-core machine they made smoke iterations ten times slower)."""
+EXEC_KEYS = ("device", "engine", "nthread", "torch_threads", "code", "resumed")
+"""config.json keys that do not make a run another run."""
+
+
+@dataclass
+class PlannedRun:
+    cfg: C.TrainConfig
+    out: Path
+    done: int = 0  # iterations already logged
+    status: str = "new"  # new, partial or finished
+    settings: tuple = ()  # the --set settings that made cfg (plan, terrain, user)
+
+    @property
+    def name(self) -> str:
+        return f"{self.cfg.variant}/{self.cfg.terrain}/seed{self.cfg.seed}"
+
+
+def _names(given, default, valid, what) -> list[str]:
+    if given is None:
+        return list(default)
+    names = [n.strip() for n in (given.split(",") if isinstance(given, str) else given) if n.strip()]
+    bad = [n for n in names if n not in valid]
+    if bad or not names:
+        raise ValueError(f"unknown {what} {', '.join(map(repr, bad)) or '(none given)'}; valid: {', '.join(valid)}")
+    return list(dict.fromkeys(names))
+
+
+def expected_config(cfg: C.TrainConfig) -> dict:
+    """The config.json that train() writes for cfg, as JSON would read it back."""
+    d = C.to_dict(cfg)
+    d["resolved_budget"] = C.to_dict(cfg.resolved_budget())
+    return json.loads(json.dumps(d, sort_keys=True))
+
+
+def _diff(a: dict, b: dict, prefix="") -> list[str]:
+    keys = sorted(set(a) | set(b))
+    out = []
+    for k in keys:
+        if not prefix and k in EXEC_KEYS:
+            continue
+        if isinstance(a.get(k), dict) and isinstance(b.get(k), dict):
+            out += _diff(a[k], b[k], f"{prefix}{k}.")
+        elif a.get(k) != b.get(k):
+            out.append(prefix + k)
+    return out
+
+
+def refresh_status(run: PlannedRun) -> PlannedRun:
+    """Set run.done and run.status from its folder; ValueError if it holds another configuration."""
+    cfg_path, metrics = run.out / "config.json", run.out / "metrics.csv"
+    run.done, run.status = 0, "new"
+    if not cfg_path.is_file():
+        return run
+    try:
+        found = json.loads(cfg_path.read_text())
+    except (OSError, ValueError) as e:
+        raise ValueError(f"cannot read {cfg_path}: {e}")
+    diff = _diff(found, expected_config(run.cfg))
+    if diff:
+        raise ValueError(f"{run.out} holds a run with another configuration (differs in {', '.join(diff[:4])}"
+                         f"{', ...' if len(diff) > 4 else ''}); use another --out or remove that folder")
+    if metrics.is_file():
+        with open(metrics) as f:
+            run.done = max(0, sum(1 for line in f if line.strip()) - 1)
+    iters = run.cfg.resolved_budget().iterations
+    run.status = "finished" if run.done == iters else "partial" if run.done or (run.out / "checkpoint.pt").is_file() \
+        else "new"
+    return run
+
+
+PLAN_KEYS = ("variant", "terrain", "seed", "budget")
+"""Fields the plan itself sets (--variants, --terrains, --seeds, --standard/--tiny/--paper/--smoke), not --set."""
+
+
+def plan_of(budget: str) -> Plan:
+    """The Plan of a budget (ALL for a budget without one of its own)."""
+    if budget not in C.BUDGETS:
+        raise ValueError(f"unknown budget {budget!r}; valid: {', '.join(C.BUDGETS)}")
+    return PLANS.get(budget, ALL)
+
+
+def make_plan(budget: str = "standard", variants=None, terrains=None, seeds: int | None = None, out=None,
+              device: str | None = None, nthread: int | None = None, torch_threads: int | None = None,
+              overrides=(), engine: str | None = None) -> list[PlannedRun]:
+    """The runs of a budget's plan (PLANS), with their status read from OUT/runs,
+    ordered terrain, seed, variant. `variants` / `terrains` pick from the plan;
+    `overrides` are settings.apply_overrides' NAME=VALUE settings, applied to every
+    run after the plan's own (`ecim.*` to the ECIM variants only)."""
+    plan = plan_of(budget)
+    plan_variants = [v for v in C.VARIANTS if any(v in vs for vs in plan.runs.values())]
+    variants = _names(variants, plan_variants, C.VARIANTS, "variant")
+    terrains = _names(terrains, plan.runs, C.TERRAINS, "terrain")
+    seeds = plan.seeds if seeds is None else int(seeds)
+    nthread, torch_threads = nthread or plan.threads, torch_threads or plan.threads
+    device = device or C.TrainConfig().device
+    engine = engine or C.TrainConfig().engine
+    if seeds < 1:
+        raise ValueError(f"--seeds must be at least 1, got {seeds}")
+    out = Path(out) if out is not None else Path("results") / budget
+    user = list(overrides)
+    for o in [*plan.overrides, *user]:
+        if o.partition("=")[0].strip() in PLAN_KEYS:
+            raise ValueError(f"--set {o}: the plan sets {', '.join(PLAN_KEYS)} (use --variants, --terrains, "
+                             "--seeds or the budget flags)")
+    runs = []
+    for t in terrains:
+        for s in range(1, seeds + 1):
+            for v in variants:
+                if v not in plan.runs.get(t, plan_variants):
+                    continue
+                cfg = C.TrainConfig(variant=v, terrain=t, seed=s, budget=budget, device=device, nthread=nthread,
+                                    torch_threads=torch_threads, engine=engine, ecim=C.variant_config(v))
+                sets = (*plan.overrides, *plan.terrain_overrides.get(t, ()), *user)
+                cfg = S.validate(S.apply_overrides(cfg, sets, ppo_skips_ecim=True))
+                runs.append(PlannedRun(cfg, out / "runs" / v / t / f"seed{s}", settings=sets))
+    if not runs:
+        raise ValueError(f"the {budget} plan has no run of variant {', '.join(variants)} on terrain "
+                         f"{', '.join(terrains)}")
+    return [refresh_status(r) for r in runs]
+
+
+def _is_ecim(name: str) -> bool:
+    return name == "ecim" or name.startswith("ecim.")
+
+
+def plan_commands(plan: list[PlannedRun], python: str = "python") -> list[str]:
+    """One shell command per run of the plan (`--plan`): `train` with the run's configuration and
+    `--out <run folder> --resume`, with the --set settings make_plan applied to that run (ecim.*
+    only for the ECIM variants)."""
+    import shlex
+    lines = []
+    for r in plan:
+        c = r.cfg
+        sets = [s for s in r.settings if c.variant != "ppo" or not _is_ecim(s.partition("=")[0].strip())]
+        argv = [python, "-m", "ecim_ref", "train", "--variant", c.variant, "--terrain", c.terrain,
+                "--seed", str(c.seed), "--budget", c.budget, "--nthread", str(c.nthread),
+                "--torch-threads", str(c.torch_threads), "--device", c.device, "--engine", c.engine]
+        argv += [a for s in sets for a in ("--set", s)]
+        argv += ["--no-progress", "--out", str(r.out), "--resume"]
+        lines.append(shlex.join(argv))
+    return lines
+
+
+def describe(plan: list[PlannedRun]) -> str:
+    b = plan[0].cfg.resolved_budget()
+    ts = list(dict.fromkeys(r.cfg.terrain for r in plan))
+    ns = sorted({r.cfg.seed for r in plan})
+    its = {t: next(r.cfg.resolved_budget().iterations for r in plan if r.cfg.terrain == t) for t in ts}
+    step = b.num_envs * b.num_steps
+    total_its = sum(r.cfg.resolved_budget().iterations for r in plan)
+    st = {k: sum(r.status == k for r in plan) for k in ("finished", "partial", "new")}
+    lines = [f"plan: budget {plan[0].cfg.budget}: {b.num_envs} robots x {b.num_steps} steps per iteration, "
+             f"evaluation every {b.eval_every} ({b.eval_episodes} episodes of {b.eval_seconds:g} s)"]
+    for t in ts:
+        vs = list(dict.fromkeys(r.cfg.variant for r in plan if r.cfg.terrain == t))
+        lines.append(f"  {t} ({len(vs)} variant{'s' * (len(vs) != 1)}, {its[t]} iterations = "
+                     f"{step * its[t]:,} env steps per run): {', '.join(vs)}")
+    lines += [f"  seeds ({len(ns)}): {', '.join(map(str, ns))}",
+              f"  {len(plan)} run{'s' * (len(plan) != 1)}, {total_its:,} iterations, "
+              f"{step * total_its:,} env steps; out: {plan[0].out.parents[3]}",
+              f"  status: {st['finished']} finished, {st['partial']} partial (resumed from their checkpoints), "
+              f"{st['new']} new"]
+    return "\n".join(lines)
