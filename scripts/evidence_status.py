@@ -1,0 +1,60 @@
+"""The status table of a results folder's runs, for evidence/README.md.
+
+    python scripts/evidence_status.py evidence
+
+One row per run folder RESULTS/runs/<variant>/<terrain>/seed<k>: done (every planned iteration
+logged, with the slim policy.pt) or partial (iterations logged, and whether a checkpoint.pt is
+there to resume from); wall time (the sum of timing.csv's collect, learn and evaluation seconds:
+run setup and checkpoint writes not counted; other work beside a run makes it longer); the commit
+it started at (config.json `code`, with `+` if it was resumed at another, `dirty` if the package
+differed from it); the last evaluation's reward, distance and falls (eval.csv).
+"""
+import csv
+import json
+import sys
+from pathlib import Path
+
+
+def rows(path: Path) -> list[dict]:
+    if not path.is_file():
+        return []
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def status(run: Path) -> str:
+    cfg = json.loads((run / "config.json").read_text())
+    planned = cfg["resolved_budget"]["iterations"]
+    done = len(rows(run / "metrics.csv"))
+    if done >= planned and (run / "policy.pt").is_file():
+        state = f"done ({planned} iterations)"
+    else:
+        state = f"partial ({done}/{planned}; " + ("resumes from its checkpoint.pt)" if (run / "checkpoint.pt").is_file()
+                                                  else "no checkpoint)")
+    secs = sum(float(r["collect_s"] or 0) + float(r["learn_s"] or 0) + float(r.get("eval_s") or 0)
+               for r in rows(run / "timing.csv"))
+    code = cfg.get("code") or {}
+    commit = (code.get("commit") or "?")[:7] + (" dirty" if code.get("dirty") else "")
+    if any((r.get("commit") or "")[:7] != commit[:7] for r in cfg.get("resumed") or []):
+        commit += " +"
+    ev = rows(run / "eval.csv")
+    last = (f"{float(ev[-1]['reward']):.2f}, {float(ev[-1]['distance']):.2f} m, {int(float(ev[-1]['falls']))}"
+            if ev else "—")
+    name = "/".join(run.parts[-3:])
+    return f"| {name} | {state} | {secs / 60:.1f} min | {commit} | {last} |"
+
+
+def main(root: Path) -> int:
+    runs = sorted((root / "runs").glob("*/*/seed*/config.json"))
+    if not runs:
+        print(f"error: no runs/<variant>/<terrain>/seed<k>/config.json under {root}", file=sys.stderr)
+        return 2
+    print("| run | state | wall time | commit | last evaluation: reward, distance, falls |")
+    print("|---|---|---|---|---|")
+    for c in runs:
+        print(status(c.parent))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(Path(sys.argv[1] if len(sys.argv) > 1 else "evidence")))
