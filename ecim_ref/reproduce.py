@@ -44,6 +44,7 @@ from . import config as C
 from . import settings as S
 from .plan import EVIDENCE_DIR, PLANS, PlannedRun, describe, make_plan, plan_commands, plan_of, refresh_status
 
+
 def _evals_left(done: int, b: C.Budget) -> int:
     return sum(1 for it in range(done + 1, b.iterations + 1) if it % b.eval_every == 0 or it == b.iterations)
 

@@ -68,7 +68,7 @@ def main(root: Path) -> int:
     for t in a.terrains:
         if not {"ppo", "ecim"} <= {r.variant for r in a.runs if r.terrain == t}:
             continue
-        seeds = {v: sorted(r.seed for r in a.runs if (r.variant, r.terrain) == (v, t)) for v in ("ppo", "ecim")}
+        seeds = {v: seeds_of(a, v, t) for v in ("ppo", "ecim")}
         both = sorted(set(seeds["ppo"]) & set(seeds["ecim"]))
         print(f"**{A.TERRAIN_LABEL[t]}**, {a.iterations(t)} iterations; PPO seeds {', '.join(map(str, seeds['ppo']))}, "
               f"ECIM seeds {', '.join(map(str, seeds['ecim']))}; differences paired over seeds "
