@@ -122,8 +122,9 @@ def _load_json(path: Path) -> dict:
 
 
 def _commit_text(code: dict) -> str:
-    c = code.get("commit")
-    return "unknown" if not c else c[:10] + (" (uncommitted changes)" if code.get("dirty") else "")
+    c, cpu = code.get("commit"), (code.get("machine") or {}).get("cpu")
+    text = "unknown" if not c else c[:10] + (" (uncommitted changes)" if code.get("dirty") else "")
+    return text + (f" on {cpu}" if cpu else "")
 
 
 def fresh_evaluation(run_dir: Path, eval_seed: int = FRESH_EVAL_SEED) -> tuple[dict, float]:

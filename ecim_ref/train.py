@@ -24,6 +24,7 @@ from __future__ import annotations
 import dataclasses
 import io
 import json
+import platform
 import subprocess
 import time
 from pathlib import Path
@@ -46,19 +47,36 @@ EVAL = "eval.csv"
 POLICY = "policy.pt"
 
 
+def machine() -> dict:
+    """The CPU model and the library versions a run's bits depend on: the same commit and seed
+    give the same bits only on the same CPU type and library builds (README, Determinism)."""
+    import mujoco
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"cpu": cpu, "arch": platform.machine(), "python": platform.python_version(),
+            "numpy": np.__version__, "torch": torch.__version__, "mujoco": mujoco.__version__}
+
+
 def code_version() -> dict:
-    """The git commit of the code that runs, and whether its tracked files differ
-    from it (recorded in every run's config.json); None outside a git checkout."""
+    """The git commit of the code that runs, whether its tracked files differ from it (None
+    outside a git checkout), and the machine() it runs on; recorded in every run's config.json."""
     root = Path(__file__).resolve().parents[1]
+    out = {"commit": None, "dirty": None}
     try:
         run = lambda *a: subprocess.run(["git", *a], cwd=root, capture_output=True, text=True, timeout=10)  # noqa: E731
         head = run("rev-parse", "HEAD")
-        if head.returncode != 0:
-            return {"commit": None, "dirty": None}
-        dirty = run("status", "--porcelain", "--untracked-files=no", "--", "ecim_ref", "anymal").stdout.strip()
-        return {"commit": head.stdout.strip(), "dirty": bool(dirty)}
+        if head.returncode == 0:
+            dirty = run("status", "--porcelain", "--untracked-files=no", "--", "ecim_ref", "anymal").stdout.strip()
+            out = {"commit": head.stdout.strip(), "dirty": bool(dirty)}
     except (OSError, subprocess.SubprocessError):
-        return {"commit": None, "dirty": None}
+        pass
+    return {**out, "machine": machine()}
 
 
 class CheckpointError(RuntimeError):

@@ -309,3 +309,11 @@ def test_the_committed_evidence_belongs_to_the_standard_plan():
     plan = make_plan("standard", out=EVIDENCE_DIR)
     found = {p.parent for p in (EVIDENCE_DIR / "runs").glob("*/*/seed*/config.json")}
     assert found and found <= {r.out for r in plan}
+
+
+def test_provenance_names_the_commit_and_the_cpu_a_run_was_made_on():
+    from ecim_ref.serve import _commit_text
+    assert _commit_text({}) == "unknown"
+    assert _commit_text({"commit": "0123456789abcdef", "dirty": True}) == "0123456789 (uncommitted changes)"
+    code = {"commit": "0123456789abcdef", "dirty": False, "machine": {"cpu": "AMD EPYC"}}
+    assert _commit_text(code) == "0123456789 on AMD EPYC"

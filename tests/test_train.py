@@ -82,6 +82,15 @@ def test_a_resumed_run_keeps_its_first_commit_and_records_each_resume(tmp_path, 
     assert _same_config(tmp_path, fresh)
 
 
+def test_config_records_the_machine_and_library_versions(tmp_path):
+    import json
+    import mujoco
+    train(_cfg("ppo", "flat"), tmp_path, progress=False, stop_after=1)
+    m = json.loads((tmp_path / "config.json").read_text())["code"]["machine"]
+    assert (m["torch"], m["mujoco"], m["numpy"]) == (torch.__version__, mujoco.__version__, np.__version__)
+    assert m["python"] == "%d.%d.%d" % sys.version_info[:3] and m["cpu"] and m["arch"]
+
+
 def test_resume_of_a_committed_run_without_checkpoint_trains_nothing(tmp_path):
     """A committed run keeps its slim policy, not its checkpoint: `train --resume` (the --plan
     commands) must leave it as it is, and must refuse to overwrite a partial run's logs."""
