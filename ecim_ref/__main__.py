@@ -187,12 +187,15 @@ class Report:
         r.add_argument("--r-star-fraction", type=float, default=0.9, help="R* = this x the best final return")
         r.add_argument("--final-fraction", type=float, default=0.1, help="final value = mean of the evaluations in this last share of iterations")
         r.add_argument("--window", type=int, default=0, help="K of eq. (22), in evaluations; 0: 1")
+        r.add_argument("--finished-only", action="store_true",
+                       help="analyse finished runs only (as reproduce.sh --quick does); name the others")
 
     @staticmethod
     def run(args) -> int:
         from .report import build_report
         results = args.results[0] if len(args.results) == 1 else args.results
-        print(build_report(results, args.out, args.r_star_fraction, args.final_fraction, args.window or None))
+        print(build_report(results, args.out, args.r_star_fraction, args.final_fraction, args.window or None,
+                           finished_only=args.finished_only))
         return 0
 
 

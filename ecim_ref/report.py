@@ -198,18 +198,23 @@ def served_sections(s: dict) -> tuple[list[str], dict, str]:
     return L + [""], {k: v or [{"note": "no data"}] for k, v in csvs.items()}, fresh_md
 
 
+def run_progress(r) -> str:
+    """'variant/terrain/seedK (done/planned)', as the report names an unfinished run."""
+    return f"{r.variant}/{r.terrain}/seed{r.seed} ({len(r.rows['iteration'])}/{r.budget['iterations']})"
+
+
 def render_markdown(a: Analysis, figure_names, claim_rows: list[dict], diffs: list[dict],
-                    served_lines=()) -> str:
+                    served_lines=(), left_out=()) -> str:
     L = ["# ECIM results report", "", budget_statement(a), ""]
     if A.one_seed(a):
         L += ["**1 seed per variant and terrain: every number below is an anecdote; no interval can be given and "
               "no claim is resolved.**", ""]
-    unfinished = [f"{r.variant}/{r.terrain}/seed{r.seed} ({len(r.rows['iteration'])}/{r.budget['iterations']})"
-                  for r in a.runs if not r.finished]
+    unfinished = [run_progress(r) for r in a.runs if not r.finished]
     no_eval = [f"{r.variant}/{r.terrain}/seed{r.seed}" for r in a.runs if not r.evals]
     L += ["## Runs and definitions", "",
           f"* Variants: {', '.join(a.variants)}. Terrains: {', '.join(a.terrains)}. "
           + (f"Unfinished runs (their logged rows are used): {', '.join(unfinished)}." if unfinished
+             else f"Left out as unfinished (only finished runs are analysed): {', '.join(left_out)}." if left_out
              else "All runs are finished.")
           + (f" Runs without evaluations (metrics missing, Steps-to-R* censored at 0): {', '.join(no_eval)}."
              if no_eval else ""),
@@ -337,17 +342,24 @@ def tables(a: Analysis, claim_rows: list[dict], diffs: list[dict]) -> dict:
 
 def build_report(results_dir, out_dir=None, r_star_fraction: float = A.R_STAR_FRACTION,
                  final_fraction: float = A.FINAL_FRACTION, k_window: int | None = None, n_boot: int = A.S.N_BOOT,
-                 served: dict | None = None) -> Path:
+                 served: dict | None = None, finished_only: bool = False) -> Path:
     """Write OUT/report.md, OUT/tables/*.csv and OUT/figures/*.png (default OUT =
     RESULTS_DIR/report; `results_dir` may be a list of directories, merged by
     report_runs.load_runs, which then needs `out_dir`); everything is computed before anything is written, each
     file is written atomically and report.md last. `served`: serve.serve's fresh
-    evaluations and provenance checks, rendered by `served_sections`. Returns
-    report.md's path."""
+    evaluations and provenance checks, rendered by `served_sections`. `finished_only`: analyse the
+    finished runs alone and name the others as left out (the served evidence: a partial run's last
+    evaluation is not its final value). Returns report.md's path."""
     dirs = list(results_dir) if isinstance(results_dir, (list, tuple)) else [results_dir]
     if out_dir is None and len(dirs) > 1:
         raise ValueError("a report of several results directories needs --out")
-    a = A.analyse(load_runs(dirs), r_star_fraction, final_fraction, k_window, n_boot)
+    runs, left_out = load_runs(dirs), []
+    if finished_only:
+        left_out = [run_progress(r) for r in runs if not r.finished]
+        runs = [r for r in runs if r.finished]
+        if not runs:
+            raise ValueError(f"no finished run in {', '.join(map(str, dirs))}")
+    a = A.analyse(runs, r_star_fraction, final_fraction, k_window, n_boot)
     out = Path(out_dir) if out_dir is not None else Path(dirs[0]) / "report"
     claim_rows, diffs = claims(a), A.differences(a)
     figs = figures(a)
@@ -356,7 +368,7 @@ def build_report(results_dir, out_dir=None, r_star_fraction: float = A.R_STAR_FR
     if served is not None:
         served_lines, served_csvs, texts["fresh_evaluation.md"] = served_sections(served)
         csvs.update(served_csvs)
-    md = render_markdown(a, list(figs), claim_rows, diffs, served_lines)
+    md = render_markdown(a, list(figs), claim_rows, diffs, served_lines, left_out)
     try:
         for sub in ("tables", "figures"):
             (out / sub).mkdir(parents=True, exist_ok=True)

@@ -209,7 +209,7 @@ def serve(plan, out=None, check_iterations: int = CHECK_ITERATIONS, eval_seed: i
             echo(f"provenance {provenance_line(c)} ({secs:.0f} s)")
     served = dict(status=status, fresh=fresh, provenance=checks, eval_seed=eval_seed, evidence=str(evidence),
                   check_iterations=check_iterations)
-    md = build_report(evidence, out / "report", served=served)
+    md = build_report(evidence, out / "report", served=served, finished_only=True)
     echo(f"report: {md}")
     echo(f"served in {time.perf_counter() - t_start:.0f} s")
     return md

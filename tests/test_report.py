@@ -356,3 +356,20 @@ def test_final_return_is_one_rule_over_the_evaluations(tmp_path):
     assert A.final_window([10, 20, 30, 40], 40, 0.1).tolist() == [False, False, False, True]
     assert A.final_window([950, 1000], 1000, 0.1).tolist() == [True, True]
     assert A.final_window([900, 950, 1000], 1000, 0.1).tolist() == [False, True, True]
+
+
+def test_finished_only_leaves_out_unfinished_runs_and_names_them(tmp_path):
+    for s in (1, 2):
+        for v in ("ppo", "ecim"):
+            write_run(tmp_path, v, "flat", s)
+    write_run(tmp_path, "ppo", "rough", 1, iterations=30)
+    md = R.build_report(tmp_path, tmp_path / "all").read_text()
+    assert "Unfinished runs (their logged rows are used): ppo/rough/seed1 (30/40)." in md and "Terrains: flat, rough." in md
+    md = R.build_report(tmp_path, tmp_path / "fin", finished_only=True).read_text()
+    assert "Left out as unfinished (only finished runs are analysed): ppo/rough/seed1 (30/40)." in md
+    assert "Terrains: flat." in md and "Unfinished runs" not in md
+    per_run = _csv(tmp_path / "fin" / "tables" / "per_run.csv")
+    assert {r["terrain"] for r in per_run} == {"flat"} and len(per_run) == 4
+    write_run(tmp_path / "partial", "ppo", "rough", 1, iterations=30)
+    with pytest.raises(ValueError, match="no finished run in"):
+        R.build_report(tmp_path / "partial", finished_only=True)
