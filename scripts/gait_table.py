@@ -9,7 +9,8 @@ base height; mean |HAA| over the four hips (the sprawl); stance width (mean |y| 
 contact, left minus right, front and hind averaged); lateral asymmetry (|y_LF + y_RF| +
 |y_LH + y_RH|: 0 for a stance symmetric about the base); mean slip of the feet in contact; the
 most touch-downs per second of any foot (a shuffling foot); and the trot's diagonal contact
-correlations (LF-RH, RF-LH: +1 a clean trot).
+correlations (LF-RH, RF-LH: +1 a clean trot; "—" where a foot never changed contact, so the
+correlation is undefined; the means are over the runs where it is defined).
 """
 import argparse
 import sys
@@ -36,6 +37,10 @@ COLS = (("height", "base height [m]", "{:.3f}"), ("haa", "mean abs HAA [rad]", "
         ("diag1", "LF-RH", "{:+.2f}"), ("diag2", "RF-LH", "{:+.2f}"))
 
 
+def _cell(fmt: str, x: float) -> str:
+    return "—" if np.isnan(x) else fmt.format(x)
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("results", type=Path)
@@ -60,11 +65,11 @@ def main(argv=None) -> int:
     print("| run | " + " | ".join(c[1] for c in COLS) + " |")
     print("|---|" + "---|" * len(COLS))
     for v, seed, s in rows:
-        print(f"| {v} {seed} | " + " | ".join(f.format(s[k]) for k, _, f in COLS) + " |")
+        print(f"| {v} {seed} | " + " | ".join(_cell(f, s[k]) for k, _, f in COLS) + " |")
     for v in dict.fromkeys(r[0] for r in rows):
-        m = {k: np.mean([s[k] for w, _, s in rows if w == v]) for k, _, _ in COLS}
+        m = {k: np.nanmean([s[k] for w, _, s in rows if w == v]) for k, _, _ in COLS}
         n = sum(r[0] == v for r in rows)
-        print(f"| **{v}, mean of {n}** | " + " | ".join(f.format(m[k]) for k, _, f in COLS) + " |")
+        print(f"| **{v}, mean of {n}** | " + " | ".join(_cell(f, m[k]) for k, _, f in COLS) + " |")
     return 0
 
 
