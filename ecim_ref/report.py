@@ -187,7 +187,8 @@ def served_sections(s: dict) -> tuple[list[str], dict, str]:
     L += ["", "### Fresh evaluation of the committed final policies", "", text, ""] + table + [
         "", "Also in [fresh_evaluation.md](fresh_evaluation.md) and `tables/fresh_evaluation.csv`.", ""]
     L += ["### Provenance check", "",
-          f"The first iterations (at most {s['check_iterations']}) of one committed run per variant, re-run from its "
+          f"The first iterations (at most {s['check_iterations']}) of one committed run per variant (one made on "
+          "this CPU and library builds where there is one, since only there can the bits repeat), re-run from its "
           "`config.json` (the same seed, thread counts and settings) in a temporary folder; its metrics.csv rows "
           "compared with the committed ones cell by cell as written: identical, or the largest relative "
           "difference |a - b| / max(|a|, |b|) with its column.", ""]

@@ -23,7 +23,10 @@ What it does, and the choices
    clean evaluation has nothing random left, so there the fresh numbers repeat
    the committed ones exactly unless the code or the policy file changed.
 3. A provenance check: the first K iterations (K = 10) of one committed run
-   per variant (the plan's first run of that variant with a logged row) are
+   per variant (`check_runs`: the plan's first run of that variant with a
+   logged row that was made on this machine, i.e. whose config.json records
+   this CPU model and these library versions, train.machine(), since only
+   there can the bits repeat; else the first with a logged row) are
    re-run from its config.json (`settings.load_config`: the same seed, thread
    counts and settings; `train.train(..., stop_after=K)` with the periodic
    evaluator) into a temporary folder, and the fresh metrics.csv rows 1..K
@@ -127,6 +130,18 @@ def _commit_text(code: dict) -> str:
     return text + (f" on {cpu}" if cpu else "")
 
 
+def check_runs(plan, here: dict) -> list:
+    """The run of each variant (plan order) that the provenance check re-runs: the first with a
+    logged row whose config.json `code.machine` equals `here` (train.machine()), else the first
+    with a logged row; variants without one are left out."""
+    out = []
+    for v in dict.fromkeys(r.cfg.variant for r in plan):
+        runs = [r for r in plan if r.cfg.variant == v and r.done]
+        same = [r for r in runs if (_load_json(r.out / "config.json").get("code") or {}).get("machine") == here]
+        out += (same or runs)[:1]
+    return out
+
+
 def fresh_evaluation(run_dir: Path, eval_seed: int = FRESH_EVAL_SEED) -> tuple[dict, float]:
     """(row, seconds): the final policy of run_dir (policy.pt) evaluated with eval_seed, beside the
     committed final evaluation (FRESH_KEYS fresh and as `<key>_committed`), and the wall time."""
@@ -175,7 +190,7 @@ def serve(plan, out=None, check_iterations: int = CHECK_ITERATIONS, eval_seed: i
     from .evaluate import EVAL_SEED
     from .report import build_report, provenance_line
     from .report_runs import load_runs
-    from .train import POLICY
+    from .train import POLICY, machine
     t_start = time.perf_counter()
     evidence = plan[0].out.parents[3]
     out = Path(out) if out is not None else Path("results") / "quick"
@@ -200,10 +215,7 @@ def serve(plan, out=None, check_iterations: int = CHECK_ITERATIONS, eval_seed: i
                  f"falls {row['falls']:g} ({row['falls_committed']:g}), {secs:.1f} s")
     checks = []
     if check_iterations:
-        for v in dict.fromkeys(r.cfg.variant for r in plan):
-            r = next((r for r in plan if r.cfg.variant == v and r.done), None)
-            if r is None:
-                continue
+        for r in check_runs(plan, machine()):
             c, secs = provenance(r.out, check_iterations)
             checks.append(c)
             echo(f"provenance {provenance_line(c)} ({secs:.0f} s)")

@@ -317,3 +317,24 @@ def test_provenance_names_the_commit_and_the_cpu_a_run_was_made_on():
     assert _commit_text({"commit": "0123456789abcdef", "dirty": True}) == "0123456789 (uncommitted changes)"
     code = {"commit": "0123456789abcdef", "dirty": False, "machine": {"cpu": "AMD EPYC"}}
     assert _commit_text(code) == "0123456789 on AMD EPYC"
+
+
+def test_the_provenance_check_prefers_a_run_made_on_this_machine(tmp_path):
+    """Bits repeat only on the same CPU type and library builds, so the check re-runs a run
+    recorded on this machine where the plan has one, else the variant's first logged run."""
+    from types import SimpleNamespace
+
+    from ecim_ref.serve import check_runs
+    here = {"cpu": "AMD EPYC", "torch": "2.13.0+cpu"}
+
+    def run(variant, seed, done, machine=None):
+        out = tmp_path / variant / f"seed{seed}"
+        out.mkdir(parents=True)
+        code = {"commit": "0" * 40, "dirty": False} | ({"machine": machine} if machine else {})
+        (out / "config.json").write_text(json.dumps({"code": code}))
+        return SimpleNamespace(cfg=SimpleNamespace(variant=variant), done=done, out=out)
+
+    plan = [run("ppo", 1, 500), run("ppo", 2, 50, here), run("ppo", 3, 500, here),
+            run("ecim", 1, 0, here), run("ecim", 2, 500, {**here, "torch": "2.2.0"}), run("ecim", 3, 500),
+            run("ecim_minus_mcrf", 1, 0)]
+    assert [(r.cfg.variant, r.out.name) for r in check_runs(plan, here)] == [("ppo", "seed2"), ("ecim", "seed2")]
