@@ -155,8 +155,13 @@ def provenance_line(c: dict) -> str:
     head = f"{c['run']}, first {c['iterations']} iterations re-run: "
     if c["identical"]:
         return head + "identical"
-    return head + (f"largest relative difference {c['rel_diff']:.3g} in column {c['column']} at iteration "
+    line = head + (f"largest relative difference {c['rel_diff']:.3g} in column {c['column']} at iteration "
                    f"{c['iteration']} (fresh {c['fresh'] or 'empty'}, committed {c['committed'] or 'empty'})")
+    first = c.get("first_iteration")
+    if first and first != c["iteration"]:
+        line += (f"; the first row that differs, iteration {first}, differs by at most "
+                 f"{c['first_rel_diff']:.3g} ({c['first_column']})")
+    return line
 
 
 def served_sections(s: dict) -> tuple[list[str], dict, str]:

@@ -33,8 +33,10 @@ What it does, and the choices
    are compared with the committed ones cell by cell as written (files.py's
    format): "identical", or the largest relative difference
    |a - b| / max(|a|, |b|) with its column and iteration (an empty cell
-   against a number counts as 1). The commit that made the run and the one
-   that re-runs it are named beside.
+   against a number counts as 1), and the first row that differs with its
+   largest relative difference (on another CPU type the logs part by a
+   rounding at one iteration, which later ones amplify). The commit that
+   made the run and the one that re-runs it are named beside.
 * The plan says which runs to expect: one not there yet is listed "not yet
   run" (the set is produced over several sittings), a partial one with its
   iterations; a folder of another configuration is an error
@@ -79,20 +81,30 @@ def _rel(a: str, b: str) -> float:
 
 def compare_rows(fresh: list[dict], committed: list[dict]) -> dict:
     """Cell-by-cell comparison of two lists of CSV rows (dicts of strings, as files.read_csv gives):
-    identical, or the largest relative difference with its column, iteration and both cells."""
-    worst = dict(identical=True, rel_diff=0.0, column="", iteration="", fresh="", committed="")
+    identical, or the largest relative difference with its column, iteration and both cells, and the
+    first row that differs with the largest relative difference in it (first_iteration, first_rel_diff,
+    first_column): on another CPU type the logs part by rounding at one iteration and the adaptive
+    learning rate's discrete steps then amplify it, so the first row tells where, and by how much, they part."""
+    worst = dict(identical=True, rel_diff=0.0, column="", iteration="", fresh="", committed="",
+                 first_iteration="", first_rel_diff=0.0, first_column="")
     if len(fresh) != len(committed):
         worst.update(identical=False, rel_diff=1.0, column="(rows)", fresh=str(len(fresh)),
                      committed=str(len(committed)))
     for i, (f, c) in enumerate(zip(fresh, committed)):
+        row = dict(rel=-1.0, column="")
         for k in list(dict.fromkeys([*c, *f])):
             a, b = f.get(k) or "", c.get(k) or ""
             if a == b:
                 continue
             rel = _rel(a, b) if a and b else 1.0
+            if rel > row["rel"]:
+                row.update(rel=rel, column=k)
             if worst["identical"] or rel > worst["rel_diff"]:
                 worst.update(identical=False, rel_diff=rel, column=k, iteration=c.get("iteration", str(i + 1)),
                              fresh=a, committed=b)
+        if row["column"] and not worst["first_iteration"]:
+            worst.update(first_iteration=c.get("iteration", str(i + 1)), first_rel_diff=row["rel"],
+                         first_column=row["column"])
     return worst
 
 

@@ -259,6 +259,21 @@ def test_compare_rows_finds_the_largest_relative_difference():
     assert compare_rows(a, a[:1])["column"] == "(rows)"
 
 
+def test_compare_rows_names_the_first_row_that_differs_and_its_largest_difference():
+    from ecim_ref.report import provenance_line
+    from ecim_ref.serve import compare_rows
+    a = [{"iteration": str(i), "x": "1.0", "y": "2.0"} for i in (1, 2, 3)]
+    b = [a[0], {"iteration": "2", "x": "1.0", "y": "2.000002"}, {"iteration": "3", "x": "1.5", "y": "4.0"}]
+    c = compare_rows(b, a)
+    assert (c["iteration"], c["column"], c["rel_diff"]) == ("3", "y", 0.5)
+    assert (c["first_iteration"], c["first_column"]) == ("2", "y")
+    assert c["first_rel_diff"] == pytest.approx(1e-6, rel=1e-5)
+    line = provenance_line(dict(run="ppo/flat/seed1", iterations=3, **c))
+    assert line.endswith("; the first row that differs, iteration 2, differs by at most 1e-06 (y)")
+    one = compare_rows(a[:2] + [b[2]], a)  # the first row that differs is the worst: no second clause
+    assert one["first_iteration"] == "3" and "first row" not in provenance_line(dict(run="r", iterations=3, **one))
+
+
 @pytest.mark.mujoco
 def test_tiny_still_trains(tmp_path):
     out = tmp_path / "tiny"
