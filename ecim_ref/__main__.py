@@ -119,6 +119,8 @@ class Bench:
         b.add_argument("--iterations", type=int, default=3, help="iterations timed (train)")
         b.add_argument("--budget", default=TrainConfig().budget)
         b.add_argument("--variants", default="ppo,ecim")
+        b.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                       help="a train setting for every variant (train), e.g. ppo.actor_hidden=128,64,32")
         _engine_arguments(b)
 
     @staticmethod
@@ -137,7 +139,8 @@ class Bench:
             print(f"  ratio env/raw: {r['ratio']:.3f}")
         else:
             rows = bench.bench_train(args.variants.split(","), args.terrain, args.budget, args.iterations,
-                                     args.nthread, 2, args.num_envs, device=args.device, engine=engine)
+                                     args.nthread, 2, args.num_envs, device=args.device, engine=engine,
+                                     overrides=args.set)
             print("| variant | N x steps | collect s/it | learn s/it | total s/it | ratio to PPO |")
             print("|---|---|---|---|---|---|")
             for r in rows:

@@ -72,13 +72,17 @@ def bench_env(terrain: str, num_envs: int, nthread: int, steps: int, warmup: int
 
 
 def bench_train(variants, terrain: str, budget: str, iterations: int, nthread: int, torch_threads: int,
-                num_envs: int = 0, device: str = "cpu", engine: str = "auto") -> list[dict]:
+                num_envs: int = 0, device: str = "cpu", engine: str = "auto", overrides=()) -> list[dict]:
+    """Seconds per iteration (collection, learning) of each variant, after one untimed warm-up
+    iteration; overrides ("NAME=VALUE", settings.apply_overrides) apply to every variant."""
+    from .settings import apply_overrides, validate
     from .train import Trainer
     import tempfile
     rows = []
     for v in variants:
         cfg = C.TrainConfig(variant=v, terrain=terrain, budget=budget, num_envs=num_envs,
                             nthread=nthread, torch_threads=torch_threads, device=device, engine=engine)
+        cfg = validate(apply_overrides(cfg, overrides, ppo_skips_ecim=True))
         with tempfile.TemporaryDirectory() as d:
             tr = Trainer(cfg, d)
             tr.iterate()  # warm-up iteration, not timed
