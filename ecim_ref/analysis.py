@@ -376,9 +376,10 @@ def attribution(a: Analysis, module: str, key: str) -> dict:
     return compare(a, ("ecim", MODULES[module]), PAPER_TERRAINS, key, stat_diff)
 
 
-def cross_std(a: Analysis, v: str, key: str) -> tuple[float, int]:
-    """Std over the paper's terrains (ddof 0, Table 9) of a variant's seed means, and their number (>= 2)."""
-    vals = [x for x in (a.mean(v, t, key) for t in PAPER_TERRAINS) if np.isfinite(x)]
+def cross_std(a: Analysis, v: str, key: str, terrains=PAPER_TERRAINS) -> tuple[float, int]:
+    """Std over the paper's terrains, or those of `terrains` (ddof 0, Table 9), of a variant's seed means,
+    and their number (>= 2)."""
+    vals = [x for x in (a.mean(v, t, key) for t in terrains) if np.isfinite(x)]
     return (float(M.cross_terrain_std(vals)), len(vals)) if len(vals) >= 2 else (math.nan, len(vals))
 
 

@@ -275,8 +275,9 @@ def render_markdown(a: Analysis, figure_names, claim_rows: list[dict], diffs: li
         "Not measurable: needs `ecim` and at least one `ecim_minus_*` variant."]
     L.append("")
     L += ["## Table 9: Std over terrains (ddof 0; lower is better) (ours (paper))", "",
-          "Population std of the seed means over the paper's terrains that have a value (at least two); "
-          "\"(censored)\": some Steps-to-R* means are lower bounds.", ""]
+          "Population std of the seed means over the paper's terrains that have a value (at least two), each "
+          "row over its own (table9.csv's n_terrains; the claims compare two variants over the terrains both "
+          "have); \"(censored)\": some Steps-to-R* means are lower bounds.", ""]
     cols = A.T8_COLS[1:] + A.T8_COLS[:1]
     L += _md_table(["Model"] + [METRICS[k].label for k in cols],
                    [[A.PAPER_NAME[v]] + [f"{fmt(A.cross_std(a, v, k)[0], METRICS[k].fmt)}"

@@ -139,9 +139,11 @@ def claims(a: A.Analysis) -> list[dict]:
         m = A.METRICS[key]
         others = [v for v in a.variants if v != "ecim"]
         parts = [A.compare(a, ("ecim", v), PAPER_TERRAINS, key, A.stat_std_diff, min_terrains=2) for v in others]
-        parts = [p for p in parts if np.isfinite(p["estimate"])]  # a variant on fewer than 2 terrains has no Std
-        sd = {v: A.cross_std(a, v, key)[0] for v in a.variants}
-        ours = ", ".join(f"{v} {A.fmt(x, m.fmt)}" for v, x in sd.items() if np.isfinite(x)) or A.NA
+        named = [(v, p) for v, p in zip(others, parts) if np.isfinite(p["estimate"])]  # fewer than 2 terrains: no Std
+        parts = [p for _, p in named]
+        # each pair's Stds over the terrains both have (a variant with more terrains would not compare)
+        ours = "; ".join(f"{v} {A.fmt(A.cross_std(a, v, key, p['terrains'])[0], m.fmt)}, ecim "
+                         f"{A.fmt(A.cross_std(a, 'ecim', key, p['terrains'])[0], m.fmt)}" for v, p in named) or A.NA
         c = min(parts, key=lambda p: p["n_min"]) if parts else dict(terrains=[], n_pairs=[])
         verdicts = [S.verdict(p["estimate"], p["lo"], p["hi"], p["bound"], -1, p["n_min"]) for p in parts]
         add(f"ECIM has the lowest cross-terrain Std of {m.label}", "Table 9, Sec. 4.4.5",

@@ -373,3 +373,17 @@ def test_finished_only_leaves_out_unfinished_runs_and_names_them(tmp_path):
     write_run(tmp_path / "partial", "ppo", "rough", 1, iterations=30)
     with pytest.raises(ValueError, match="no finished run in"):
         R.build_report(tmp_path / "partial", finished_only=True)
+
+
+def test_the_cross_terrain_std_claim_compares_over_the_terrains_both_variants_have(tmp_path):
+    # PPO has a third terrain that ECIM lacks: its Std in the claim must be over flat and rough only,
+    # 0.01 (pitch 0.11, 0.13), against ECIM's 0.0075 (0.06, 0.045), not over 0.11, 0.13, 0.30
+    for (v, t), vals in LAST.items():
+        for s, (p, q) in enumerate(vals, 1):
+            write_run(tmp_path, v, t, s, pitch=p, torque=q)
+    for s in (1, 2):
+        write_run(tmp_path, "ppo", "stairs_up", s, pitch=0.30, torque=0.3)
+    R.build_report(tmp_path)
+    row = next(r for r in _csv(tmp_path / "report/tables/claims.csv")
+               if r["claim"] == "ECIM has the lowest cross-terrain Std of Pitch RMS")
+    assert row["ours"] == "ppo 0.0100, ecim 0.0075" and row["terrains"] == "flat, rough"
