@@ -111,7 +111,13 @@ class Bench:
     @staticmethod
     def add_arguments(b) -> None:
         from .config import TrainConfig
-        b.add_argument("what", choices=["env", "train"])
+        b.add_argument("what", choices=["env", "train", "actuator", "robust"])
+        b.add_argument("--policy", type=Path, help="robust: the checkpoint.pt or policy.pt to push around")
+        b.add_argument("--robots", type=int, default=256, help="robust: robots (default 256)")
+        b.add_argument("--seconds", type=float, default=20.0, help="robust: seconds walked (default 20)")
+        b.add_argument("--push-interval", type=float, default=5.0, help="robust: seconds between pushes (default 5)")
+        b.add_argument("--level", type=int, default=None, help="robust: terrain row (default: the middle one)")
+        b.add_argument("--json", type=Path, default=None, help="actuator, robust: also write the figures as JSON")
         b.add_argument("--terrain", default="flat")
         b.add_argument("--num-envs", type=int, default=1024)
         b.add_argument("--nthread", type=int, default=TrainConfig().nthread)
@@ -119,8 +125,11 @@ class Bench:
         b.add_argument("--iterations", type=int, default=3, help="iterations timed (train)")
         b.add_argument("--budget", default=TrainConfig().budget)
         b.add_argument("--variants", default="ppo,ecim")
+        b.add_argument("--plants", default="current",
+                       help="train: current, pre (the robot before legged_gym's: config.PRE_PLANT) or current,pre")
         b.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                       help="a train setting for every variant (train), e.g. ppo.actor_hidden=128,64,32")
+                       help="a setting: env.* (env), or a train setting for every variant (train), "
+                            "e.g. ppo.actor_hidden=128,64,32")
         _engine_arguments(b)
 
     @staticmethod
@@ -128,24 +137,65 @@ class Bench:
         from . import bench
         from .engine import resolve_engine
         engine = resolve_engine(args.engine, args.device)
+        if args.what in ("actuator", "robust"):
+            return Bench.run_plant(args)
         if args.what == "env":
+            from .settings import apply_overrides, validate
+            from .config import TrainConfig
+            env_cfg = validate(apply_overrides(TrainConfig(), args.set)).env
             r = bench.bench_env(args.terrain, args.num_envs, args.nthread, args.steps, device=args.device,
-                                engine=engine)
+                                engine=engine, cfg=env_cfg)
             print(f"terrain {r['terrain']}  N={r['num_envs']}  engine {r['engine']} on {r['device']}  "
-                  f"T={r['nthread']}  decimation={r['decimation']}")
+                  f"T={r['nthread']}  sim_dt={r['sim_dt']:g}  decimation={r['decimation']}")
             print(f"  environment : {r['env_steps_per_s']:10.0f} policy steps/s")
             print(f"  raw {'Batch' if engine == 'batch' else 'engine'}  : {r['raw_policy_steps_per_s']:10.0f} "
                   f"policy steps/s ({r['raw_physics_steps_per_s']:.0f} physics steps/s)")
             print(f"  ratio env/raw: {r['ratio']:.3f}")
         else:
+            plants = tuple(p.strip() for p in args.plants.split(","))
+            if not plants or any(p not in ("current", "pre") for p in plants):
+                raise ValueError(f"--plants takes current, pre or both, got {args.plants!r}")
             rows = bench.bench_train(args.variants.split(","), args.terrain, args.budget, args.iterations,
                                      args.nthread, 2, args.num_envs, device=args.device, engine=engine,
-                                     overrides=args.set)
-            print("| variant | N x steps | collect s/it | learn s/it | total s/it | ratio to PPO |")
-            print("|---|---|---|---|---|---|")
+                                     overrides=args.set, plants=plants)
+            print(f"| variant | plant | N x steps | collect s/it | learn s/it | total s/it | ratio to PPO ({plants[0]}) |")
+            print("|---|---|---|---|---|---|---|")
             for r in rows:
-                print(f"| {r['variant']} | {r['num_envs']} x {r['num_steps']} | {r['collect_s']:.2f} | "
+                print(f"| {r['variant']} | {r['plant']} | {r['num_envs']} x {r['num_steps']} | {r['collect_s']:.2f} | "
                       f"{r['learn_s']:.2f} | {r['iteration_s']:.2f} | {r['ratio_to_ppo']:.3f} |")
+        return 0
+
+
+    @staticmethod
+    def run_plant(args) -> int:
+        """bench actuator | robust: the plant's figures (bench.bench_actuator, bench.bench_robustness)."""
+        from . import bench
+        from .config import TrainConfig
+        from .settings import apply_overrides, validate
+        if args.what == "actuator":
+            r = bench.bench_actuator(validate(apply_overrides(TrainConfig(), args.set)).env)
+            print(f"actuator kp {r['kp']:g}, kd {r['kd']:g}, lag {1000 * r['lag_s']:g} ms at dt {1000 * r['sim_dt']:g} ms "
+                  "(the ANYdrive: stiffness 76-85 N m/rad, damping 3.8-5 N m s/rad, 45 % after 5 ms, all after ~20 ms, "
+                  "rise 75-85 ms)")
+            for f, x in r["frequency_response"].items():
+                print(f"  {f}: stiffness {x['stiffness']:.1f} N m/rad, damping {x['damping']:.2f} N m s/rad")
+            print(f"  lag: {r['lag']['after_5ms']:.0%} after 5 ms, {r['lag']['after_20ms']:.0%} after 20 ms")
+            for a, joints in r["step_response"].items():
+                print(f"  step 0.1 rad, {a}: " + ", ".join(f"{j} rise {1000 * x['rise_s']:.0f} ms (overshoot "
+                                                        f"{x['overshoot']:.0%})" for j, x in joints.items()))
+        else:
+            if args.policy is None:
+                raise ValueError("bench robust needs --policy")
+            if args.robots < 1 or not (args.seconds > 0) or not (args.push_interval > 0):
+                raise ValueError("--robots, --seconds and --push-interval must be positive")
+            r = bench.bench_robustness(args.policy, args.terrain, args.robots, args.seconds, args.push_interval,
+                                       args.level, nthread=args.nthread)
+            print(f"{r['policy']} on {r['terrain']} row {r['level']}: {r['falls']} falls in {r['robot_episodes']:g} "
+                  f"robot-episodes ({r['fall_rate']:.1%}); {r['robots']} robots x {r['seconds']:g} s, training commands, "
+                  f"a push of up to {r['max_push_vel_xy']:g} m/s every {r['push_interval_s']:g} s")
+        if args.json:
+            from .files import atomic_write_text
+            atomic_write_text(args.json, json.dumps(r, indent=2) + "\n")
         return 0
 
 

@@ -14,6 +14,7 @@ into collection and learning, and the ratio to PPO.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -29,15 +30,20 @@ def _sync(device) -> None:
 
 
 def bench_env(terrain: str, num_envs: int, nthread: int, steps: int, warmup: int = 20, chunks: int = 10,
-              device="cpu", engine: str = "batch") -> dict:
+              device="cpu", engine: str = "batch", cfg: C.EnvConfig | None = None) -> dict:
     """Policy steps/s of the environment and of the raw batch, timed in
     alternating chunks (env, raw, env, raw, ...) so that load from other
-    processes on a shared machine falls on both alike."""
-    env = AnymalEnv(terrain, num_envs, seed=0, nthread=nthread, device=device, engine=engine)
+    processes on a shared machine falls on both alike. With the lagged PD
+    actuator the raw batch holds the pose with MuJoCo's position actuators
+    (the same model and options otherwise): the torque law's Python work
+    before every substep is part of the environment's cost."""
+    cfg = cfg or C.EnvConfig()
+    env = AnymalEnv(terrain, num_envs, seed=0, nthread=nthread, device=device, engine=engine, cfg=cfg)
     env.reset()
     zeros = torch.zeros(num_envs, 12, device=device)
     # raw: the same model, options and batch size, constant controls, no Python work
-    raw = AnymalEnv(terrain, num_envs, seed=0, nthread=nthread, device=device, engine=engine)
+    raw = AnymalEnv(terrain, num_envs, seed=0, nthread=nthread, device=device, engine=engine,
+                    cfg=dataclasses.replace(cfg, actuator="pd"))
     raw.reset()
     raw.engine.ctrl[:] = torch.as_tensor(DEFAULT_JOINT_ANGLES, device=raw.sim_device)
     dec = raw.cfg.decimation
@@ -65,24 +71,28 @@ def bench_env(terrain: str, num_envs: int, nthread: int, steps: int, warmup: int
         t_env, t_raw = t_env + t1 - t0, t_raw + t2 - t1
     n = per * chunks * num_envs
     env_rate, raw_rate = n / t_env, n / t_raw
-    return dict(terrain=terrain, num_envs=num_envs, nthread=nthread, decimation=dec, engine=engine,
+    return dict(terrain=terrain, num_envs=num_envs, nthread=nthread, decimation=dec, sim_dt=cfg.sim_dt, engine=engine,
                 device=str(env.sim_device),
                 env_steps_per_s=env_rate, raw_policy_steps_per_s=raw_rate,
                 raw_physics_steps_per_s=raw_rate * dec, ratio=env_rate / raw_rate)
 
 
 def bench_train(variants, terrain: str, budget: str, iterations: int, nthread: int, torch_threads: int,
-                num_envs: int = 0, device: str = "cpu", engine: str = "auto", overrides=()) -> list[dict]:
+                num_envs: int = 0, device: str = "cpu", engine: str = "auto", overrides=(),
+                plants=("current",)) -> list[dict]:
     """Seconds per iteration (collection, learning) of each variant, after one untimed warm-up
-    iteration; overrides ("NAME=VALUE", settings.apply_overrides) apply to every variant."""
-    from .settings import apply_overrides, validate
+    iteration; overrides ("NAME=VALUE", settings.apply_overrides) apply to every variant. With
+    plants ("current", "pre") each variant is timed on each plant in turn ("pre": config.PRE_PLANT,
+    the robot before legged_gym's was modelled), so both are measured in one run."""
+    from .settings import apply_overrides, format_value, validate
     from .train import Trainer
     import tempfile
     rows = []
-    for v in variants:
+    pre = tuple(f"env.{k}={format_value(v)}" for k, v in C.PRE_PLANT.items())
+    for v, plant in ((v, p) for v in variants for p in plants):
         cfg = C.TrainConfig(variant=v, terrain=terrain, budget=budget, num_envs=num_envs,
                             nthread=nthread, torch_threads=torch_threads, device=device, engine=engine)
-        cfg = validate(apply_overrides(cfg, overrides, ppo_skips_ecim=True))
+        cfg = validate(apply_overrides(cfg, (*(pre if plant == "pre" else ()), *overrides), ppo_skips_ecim=True))
         with tempfile.TemporaryDirectory() as d:
             tr = Trainer(cfg, d)
             tr.iterate()  # warm-up iteration, not timed
@@ -90,12 +100,125 @@ def bench_train(variants, terrain: str, budget: str, iterations: int, nthread: i
             for _ in range(iterations):
                 tr.iterate()
                 t.append(tr.timing[-1])
-        rows.append(dict(variant=v, num_envs=tr.budget.num_envs, num_steps=tr.budget.num_steps,
+        rows.append(dict(variant=v, plant=plant, num_envs=tr.budget.num_envs, num_steps=tr.budget.num_steps,
                          collect_s=float(np.mean([x["collect_s"] for x in t])),
                          learn_s=float(np.mean([x["learn_s"] for x in t]))))
         rows[-1]["iteration_s"] = rows[-1]["collect_s"] + rows[-1]["learn_s"]
-    ppo = [r["iteration_s"] for r in rows if r["variant"] == "ppo"]
+    ppo = [r["iteration_s"] for r in rows if r["variant"] == "ppo" and r["plant"] == plants[0]]
     base = float(np.mean(ppo)) if ppo else None  # repeat a variant to average out machine load
     for r in rows:
         r["ratio_to_ppo"] = r["iteration_s"] / base if base else float("nan")
     return rows
+
+
+def drive_response(pd, freq_hz: float, sim_dt: float, amplitude: float = 0.05, periods: int = 6) -> tuple[float, float]:
+    """Effective (stiffness, damping) of an actuator law `pd.torque(target, q, qdot)` driven by a
+    sinusoidal position error e = amplitude sin(w t) at every physics step (the target held at 0,
+    the joint moved): the least-squares fit tau = k e + d de/dt over the last `periods` - 1 periods."""
+    w = 2.0 * np.pi * freq_hz
+    t = np.arange(int(round(periods / freq_hz / sim_dt))) * sim_dt
+    e, de = amplitude * np.sin(w * t), amplitude * w * np.cos(w * t)
+    tau = np.array([float(pd.torque(torch.zeros(1, 1, dtype=torch.float64), torch.tensor([[-x]]),
+                                    torch.tensor([[-dx]]))[0, 0]) for x, dx in zip(e, de)])
+    keep = t >= 1.0 / freq_hz  # after the first period the lag's start has died out
+    (k, d), *_ = np.linalg.lstsq(np.stack([e[keep], de[keep]], 1), tau[keep], rcond=None)
+    return float(k), float(d)
+
+
+def step_response(cfg: C.EnvConfig, joint: str = "LF_HFE", step_rad: float = 0.1, seconds: float = 0.4) -> dict:
+    """The robot's base fixed in the air, every joint holding the default pose; at t = 0 the target of
+    `joint` steps by `step_rad`. Returns the 10-90 % rise time of that joint (s), the overshoot, and
+    the applied torque at 5 and 20 ms as a share of the PD law's torque at the step (the lag)."""
+    import mujoco
+    from . import plant
+    from .actuator import LaggedPD
+    from .env import MODEL_PATH
+    spec = mujoco.MjSpec.from_file(str(MODEL_PATH))
+    plant.apply(spec, cfg)
+    spec.delete(spec.body("base").first_joint())  # the base welded to the world
+    for k in list(spec.keys):
+        spec.delete(k)
+    m = spec.compile()
+    d = mujoco.MjData(m)
+    d.qpos[:] = DEFAULT_JOINT_ANGLES
+    target = DEFAULT_JOINT_ANGLES.copy()
+    j = plant.JOINTS.index(joint)
+    lag = None
+    if cfg.actuator == "lagged_pd":
+        lag = LaggedPD(1, 12, cfg.actuator_kp, cfg.actuator_kd, cfg.actuator_lag_s, float(m.actuator_forcerange[0, 1]),
+                       cfg.sim_dt)
+    def settle_step(tgt):
+        if lag is None:
+            d.ctrl[:] = tgt
+        else:
+            d.ctrl[:] = lag.torque(torch.from_numpy(tgt)[None], torch.from_numpy(d.qpos.copy())[None],
+                                   torch.from_numpy(d.qvel.copy())[None])[0].numpy()
+        mujoco.mj_step(m, d)
+    for _ in range(int(round(1.0 / cfg.sim_dt))):  # settle under gravity
+        settle_step(target)
+    q0 = float(d.qpos[j])
+    tau0 = float(d.actuator_force[j])
+    target[j] += step_rad
+    kp = cfg.actuator_kp if lag is not None else float(m.actuator_gainprm[j, 0])
+    tau_step = kp * step_rad  # the PD law's change of torque at the step, before the joint moves
+    q, tau = [], []
+    for _ in range(int(round(seconds / cfg.sim_dt))):
+        settle_step(target)
+        q.append(float(d.qpos[j]) - q0)
+        tau.append(float(d.actuator_force[j]) - tau0)
+    q, t = np.array(q), (np.arange(len(q)) + 1) * cfg.sim_dt
+    final = q[-1]
+    t10, t90 = t[np.argmax(q >= 0.1 * final)], t[np.argmax(q >= 0.9 * final)]
+    at = lambda s: tau[int(round(s / cfg.sim_dt)) - 1] / tau_step  # noqa: E731
+    return dict(joint=joint, actuator=cfg.actuator, rise_s=float(t90 - t10), overshoot=float(q.max() / final - 1.0),
+                final_rad=float(final), torque_share_5ms=float(at(0.005)), torque_share_20ms=float(at(0.020)))
+
+
+def lag_shares(cfg: C.EnvConfig) -> dict:
+    """The torque lag alone: the share of a held position-error step's torque that the actuator applies
+    after 5 ms and after 20 ms (the joint does not move)."""
+    from .actuator import LaggedPD
+    pd = LaggedPD(1, 1, cfg.actuator_kp, cfg.actuator_kd, cfg.actuator_lag_s, 1e9, cfg.sim_dt)
+    one, zero = torch.ones(1, 1, dtype=torch.float64), torch.zeros(1, 1, dtype=torch.float64)
+    shares = [float(pd.torque(one, zero, zero)[0, 0]) / cfg.actuator_kp for _ in range(int(round(0.02 / cfg.sim_dt)))]
+    return dict(after_5ms=shares[int(round(0.005 / cfg.sim_dt)) - 1], after_20ms=shares[-1])
+
+
+def bench_actuator(cfg: C.EnvConfig | None = None) -> dict:
+    """The actuator's figures against the ANYdrive's measured response (actuator.py): effective stiffness
+    and damping at 1, 1.5, 2 and 3 Hz, the torque lag, and each joint type's step-response rise time,
+    for the configured actuator and for the ideal PD ("pd") on the same robot."""
+    from .actuator import LaggedPD
+    cfg = cfg or C.EnvConfig()
+    pd = lambda: LaggedPD(1, 1, cfg.actuator_kp, cfg.actuator_kd, cfg.actuator_lag_s, 1e9, cfg.sim_dt)  # noqa: E731
+    freq = {f: drive_response(pd(), f, cfg.sim_dt) for f in (1.0, 1.5, 2.0, 3.0)}
+    steps = {a: {j: step_response(dataclasses.replace(cfg, actuator=a), j) for j in ("LF_HAA", "LF_HFE", "LF_KFE")}
+             for a in (cfg.actuator, "pd")}
+    return dict(kp=cfg.actuator_kp, kd=cfg.actuator_kd, lag_s=cfg.actuator_lag_s, sim_dt=cfg.sim_dt,
+                frequency_response={f"{f:g} Hz": dict(stiffness=k, damping=d) for f, (k, d) in freq.items()},
+                lag=lag_shares(cfg), step_response=steps)
+
+
+def bench_robustness(policy, terrain: str, robots: int = 256, seconds: float = 20.0, push_interval_s: float = 5.0,
+                     level: int | None = None, seed: int = 0, nthread: int = 2) -> dict:
+    """Falls of a policy under the training's commands and pushes: `robots` robots walk `seconds` with
+    commands drawn from the run's training ranges (resampled as in training, the slow ones zeroed by
+    min_command_norm included) and a push of the training's size (base xy velocity set to U(+-max_push_vel_xy))
+    every `push_interval_s`, on `terrain` at row `level` (default: the middle row), no observation noise;
+    a fall is an episode ended by base contact. Returns the falls per robot-episode of the run's length."""
+    from .evaluate import load_policy
+    from .video import env_config_of
+    ac, saved = load_policy(policy)
+    cfg = dataclasses.replace(env_config_of(saved), push_robots=True, push_interval_s=push_interval_s)
+    env = AnymalEnv(terrain, robots, seed=seed, nthread=nthread, cfg=cfg)
+    env.set_levels(cfg.num_rows // 2 if level is None else level)
+    obs = env.reset()
+    falls = 0
+    with torch.no_grad():
+        for _ in range(int(round(seconds / env.dt))):
+            obs, _, dones, info = env.step(ac.act_inference(obs))
+            falls += int((dones.bool() & ~info["time_outs"].bool()).sum())
+    episodes = robots * seconds / cfg.episode_length_s
+    return dict(policy=str(policy), terrain=terrain, level=int(env.levels[0]), robots=robots, seconds=seconds,
+                push_interval_s=push_interval_s, max_push_vel_xy=cfg.max_push_vel_xy, falls=falls,
+                robot_episodes=episodes, fall_rate=falls / episodes)

@@ -56,10 +56,38 @@ class RewardScales:
 class EnvConfig:
     """The ANYmal C velocity-tracking task (legged_gym's, on MuJoCo)."""
 
-    sim_dt: float = 0.005
-    """physics time step in seconds."""
-    decimation: int = 4
-    """physics steps per policy step (50 Hz policy)."""
+    sim_dt: float = 0.0025
+    """physics time step in seconds (legged_gym: 0.005; the contact study in PAPER_NOTES.md chose 0.0025)."""
+    decimation: int = 8
+    """physics steps per policy step (50 Hz policy: sim_dt * decimation = 0.02 s)."""
+    haa_stop: bool = False
+    """keep Menagerie's hip-abduction range (-0.72 ... 0.49, mirrored) as a joint stop; legged_gym's URDF has none."""
+    base_inertia: str = "legged_gym"
+    """base mass and inertia: "legged_gym" (26.37 kg, the URDF's base with every fixed link) or "menagerie" (19.20 kg)."""
+    actuator: str = "lagged_pd"
+    """"lagged_pd": PD on a first-order torque lag at every physics step (actuator.py, the ANYdrive's measured response); "pd": MuJoCo's position actuator, kp 80, kv 2."""
+    actuator_kp: float = 80.0
+    """stiffness of the lagged PD law, N m/rad."""
+    actuator_kd: float = 4.5
+    """damping of the lagged PD law, N m s/rad."""
+    actuator_lag_s: float = 0.0084
+    """time constant of the torque lag, s (45 % of a torque step after 5 ms)."""
+    joint_damping: float = 0.0
+    """passive damping of every joint, N m s/rad (legged_gym's URDF: 0; Menagerie: 1)."""
+    joint_frictionloss: float = 0.0
+    """dry friction of every joint, N m (legged_gym's URDF: 0; Menagerie: 0.1)."""
+    joint_armature: float = 0.0
+    """rotor inertia added to every joint, kg m^2."""
+    foot_solref: Tuple[float, ...] = (0.005, 1.0)
+    """MuJoCo solref (time constant s, damping ratio) of the feet's contacts."""
+    foot_solimp: Tuple[float, ...] = (0.9, 0.95, 0.001, 0.5, 2.0)
+    """MuJoCo solimp of the feet's contacts."""
+    cone: str = "elliptic"
+    """MuJoCo friction cone: "pyramidal" or "elliptic"."""
+    impratio: float = 100.0
+    """MuJoCo impratio (friction-to-normal impedance ratio; elliptic cones only)."""
+    noslip_iterations: int = 0
+    """MuJoCo noslip solver iterations (0: off)."""
     episode_length_s: float = 20.0
     """episode length before a time-out, seconds."""
     action_scale: float = 0.5
@@ -242,6 +270,22 @@ PAPER_TERRAINS = ("flat", "slope", "rough", "stairs_up", "stairs_down", "steppin
 TERRAIN_GROUPS = {"simple": ("flat",), "medium": ("slope", "rough"),
                   "complex": ("stairs_up", "stairs_down", "stepping_stones")}
 """Table 2's complexity groups (its footnote)."""
+
+PRE_PLANT = dict(haa_stop=True, base_inertia="menagerie", actuator="pd", joint_damping=1.0,
+                 joint_frictionloss=0.1, joint_armature=0.0, sim_dt=0.005, decimation=4,
+                 foot_solref=(0.02, 1.0), foot_solimp=(0.9, 0.95, 0.001, 0.5, 2.0), cone="pyramidal",
+                 impratio=1.0, noslip_iterations=3)
+"""The EnvConfig values of the plant before legged_gym's robot was modelled (Menagerie's figures, an ideal
+PD): what a config.json without the `actuator` key ran with (settings.from_dict fills them in)."""
+
+LEGGED_GYM_FLAT = ("env.rewards.orientation=-5", "env.rewards.torques=-2.5e-5", "env.rewards.feet_air_time=2",
+                   "env.heading_command=false", "env.resampling_time_s=4",
+                   "env.command_ranges=-1,1;-1,1;-1.5,1.5;-3.14159,3.14159", "env.friction_range=0,1.5")
+"""legged_gym's flat-ground overrides of its ANYmal C task (`anymal_c_flat_config.py`) that the flat runs of
+every plan take, as `--set` settings: its reward scales (orientation -5, torques -2.5e-5, feet air time 2),
+commands (no heading command, resampled every 4 s, yaw rate +-1.5 rad/s) and foot friction range [0, 1.5]. Its
+128-64-32 network is the evidence set's for every terrain; the height scan stays in the observation (constant on
+flat: one observation layout for every terrain); PAPER_NOTES.md, "The plant"."""
 
 EVAL_OFF = dict(curriculum=False, add_noise=False, push_robots=False, randomize_friction=False,
                 randomize_base_mass=False, randomize_reset=False)

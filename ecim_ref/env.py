@@ -48,16 +48,16 @@ import mujoco
 import numpy as np
 import torch
 
-from . import task
+from . import plant, task
 from . import terrain as terrain_mod
+from .actuator import LaggedPD
 from .config import EnvConfig
 from .engine import make_engine, resolve_engine
 from .task import (NOISE_SCALES, NUM_ACTIONS, NUM_OBS, NUM_PROPRIO, NUM_SCAN, OBS_SCALES, OBS_SLICES,  # noqa: F401
                    roll_pitch_yaw, quat_to_mat, wrap_angle)
 
 MODEL_PATH = Path(__file__).resolve().parents[1] / "anymal" / "anymal_c.xml"
-LEGS = ("LF", "RF", "LH", "RH")
-JOINTS = tuple(f"{leg}_{j}" for leg in LEGS for j in ("HAA", "HFE", "KFE"))
+LEGS, JOINTS = plant.LEGS, plant.JOINTS
 DEFAULT_JOINT_ANGLES = np.array([0.0, 0.4, -0.8, 0.0, 0.4, -0.8, 0.0, -0.4, 0.8, 0.0, -0.4, 0.8])
 INIT_BASE_HEIGHT = 0.62
 
@@ -67,6 +67,7 @@ def load_model(terrain: "terrain_mod.Terrain", cfg: EnvConfig | None = None) -> 
     the feet's contact priority and friction of the module docstring."""
     cfg = cfg or EnvConfig()
     spec = mujoco.MjSpec.from_file(str(MODEL_PATH))
+    plant.apply(spec, cfg)
     if terrain.name == "flat":
         spec.worldbody.add_geom(name="terrain", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05],
                                 contype=1, conaffinity=2, friction=[1.0, 0.005, 0.0001])
@@ -80,7 +81,6 @@ def load_model(terrain: "terrain_mod.Terrain", cfg: EnvConfig | None = None) -> 
         g = model.geom(f"{leg}_FOOT").id
         model.geom_priority[g] = 1  # the foot's parameters decide its contacts
         model.geom_friction[g, 0] = 0.5 * (cfg.foot_friction + cfg.ground_friction)  # PhysX's average
-    model.opt.timestep = cfg.sim_dt
     return model
 
 
@@ -145,6 +145,10 @@ class AnymalEnv:
         self.episode_sums = {k: z(n) for k in self.reward_names}
         self.episode_return = z(n)
         self.common_step = 0
+        self.actuator = None  # "pd": MuJoCo's position actuators; else the task's lagged PD law
+        if cfg.actuator == "lagged_pd":
+            self.actuator = LaggedPD(n, NUM_ACTIONS, cfg.actuator_kp, cfg.actuator_kd, cfg.actuator_lag_s,
+                                     float(m.actuator_forcerange[0, 1]), cfg.sim_dt, f64, dev)
         all_ids = torch.arange(n, device=dev)
         self.foot_friction = self.added_mass = None
         if cfg.randomize_friction:  # once per robot, as legged_gym's shape properties
@@ -186,7 +190,11 @@ class AnymalEnv:
             qpos[:, 7:] = self.default_dof_pos * self._uniform(0.5, 1.5, (k, 12))
             qvel[:, :6] = self._uniform(-0.5, 0.5, (k, 6))
         self.engine.reset(ids, qpos, qvel)
-        self.engine.ctrl[ids] = qpos[:, 7:]
+        if self.actuator is None:
+            self.engine.ctrl[ids] = qpos[:, 7:]
+        else:
+            self.actuator.reset(ids)
+            self.engine.ctrl[ids] = 0.0
         for t in (self.actions, self.last_actions, self.last_dof_vel, self.last_base_vel, self.feet_air_time,
                   self.episode_return, *self.episode_sums.values()):
             t[ids] = 0.0
@@ -251,12 +259,8 @@ class AnymalEnv:
         self.actions.copy_(a.clamp(-cfg.clip_actions, cfg.clip_actions))
         if cfg.push_robots and self.common_step % self.push_every == 0 and self.common_step > 0:
             eng.qvel[:, :2] = self._uniform(-cfg.max_push_vel_xy, cfg.max_push_vel_xy, (self.num_envs, 2))
-        eng.ctrl[:] = self.default_dof_pos + cfg.action_scale * self.actions
-        substeps = None
-        if self.record_substeps:
-            unstable, substeps = self._step_recording()
-        else:
-            unstable = eng.step(cfg.decimation).to(self.sim_device)
+        target = self.default_dof_pos + cfg.action_scale * self.actions
+        unstable, substeps = self._physics(target)
         self.common_step += 1
         self.episode_length += 1
         st = self._state()
@@ -300,21 +304,36 @@ class AnymalEnv:
         obs = info["next_obs"] if obs is next_obs else self._out(obs)  # no reset: the same observation
         return obs, self._out(rewards), self._out(dones), info
 
-    def _step_recording(self):
-        """One substep at a time; every substep's torques and accelerations (evaluation)."""
+    def _physics(self, target: torch.Tensor):
+        """`decimation` physics steps towards the joint targets: (unstable [N], substeps or None).
+
+        With MuJoCo's position actuators ("pd") the targets go to ctrl and the engine runs all substeps in
+        one call; with the lagged PD law the torque is computed before every substep. `record_substeps`
+        (evaluation) returns every substep's torques, joint and base accelerations and state."""
         eng, h = self.engine, self.model.opt.timestep
+        if self.actuator is None:
+            eng.ctrl[:] = target
+            if not self.record_substeps:
+                return eng.step(self.cfg.decimation).to(self.sim_device), None
         unstable = torch.zeros(self.num_envs, dtype=torch.bool, device=self.sim_device)
-        tau, jacc, bacc = [], [], []
-        qv = eng.qvel.clone()
+        rec = {k: [] for k in ("torques", "joint_acc", "base_lin_acc", "qpos", "qvel", "sensordata")}
+        qv = eng.qvel.clone() if self.record_substeps else None
         for _ in range(self.cfg.decimation):
+            if self.actuator is not None:
+                eng.ctrl[:] = self.actuator.torque(target, eng.qpos[:, 7:], eng.qvel[:, 6:])
             unstable |= eng.step(1).to(self.sim_device)
-            new = eng.qvel.clone()
-            tau.append(eng.actuator_force.clone())
-            jacc.append((new[:, 6:] - qv[:, 6:]) / h)  # eq. (20) at the simulation step
-            bacc.append((new[:, :3] - qv[:, :3]) / h)  # world-frame base acceleration
-            qv = new
-        return unstable, dict(torques=torch.stack(tau, 1), joint_acc=torch.stack(jacc, 1),
-                              base_lin_acc=torch.stack(bacc, 1), dt=h)
+            if self.record_substeps:
+                new = eng.qvel.clone()
+                rec["torques"].append(eng.actuator_force.clone())
+                rec["joint_acc"].append((new[:, 6:] - qv[:, 6:]) / h)  # eq. (20) at the simulation step
+                rec["base_lin_acc"].append((new[:, :3] - qv[:, :3]) / h)  # world-frame base acceleration
+                rec["qpos"].append(eng.qpos.clone())
+                rec["qvel"].append(new)
+                rec["sensordata"].append(eng.sensordata.clone())
+                qv = new
+        if not self.record_substeps:
+            return unstable, None
+        return unstable, dict({k: torch.stack(v, 1) for k, v in rec.items()}, dt=h)
 
     def _state(self, ids: torch.Tensor | None = None) -> task.State:
         """A `task.State` of every robot, or of the robots `ids` (then every field holds their rows)."""
@@ -396,6 +415,8 @@ class AnymalEnv:
         sd = {f"sim.{k}": v for k, v in self.engine.state_dict().items()}
         sd.update({k: getattr(self, k).cpu().clone() for k in self._TENSORS})
         sd.update({f"sum.{k}": v.cpu().clone() for k, v in self.episode_sums.items()})
+        if self.actuator is not None:
+            sd["actuator_tau"] = self.actuator.tau.cpu().clone()
         sd.update(rng=self.rng.get_state(), unstable_count=self.unstable_count, common_step=self.common_step,
                   fixed_commands=None if self.fixed_commands is None else self.fixed_commands.cpu().clone())
         return sd
@@ -407,6 +428,8 @@ class AnymalEnv:
         for k, v in self.episode_sums.items():
             v.copy_(sd[f"sum.{k}"])
         self.rng.set_state(sd["rng"])
+        if self.actuator is not None:
+            self.actuator.tau.copy_(sd["actuator_tau"])
         self.unstable_count, self.common_step = sd["unstable_count"], sd["common_step"]
         fc = sd["fixed_commands"]
         self.fixed_commands = None if fc is None else fc.to(self.sim_device)

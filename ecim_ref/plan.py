@@ -81,16 +81,17 @@ class Plan:
 
 EVIDENCE = Plan(runs={"flat": C.VARIANTS, "rough": ("ppo", "ecim"), "stairs_up": ("ppo", "ecim")}, seeds=3,
                 overrides=("ppo.actor_hidden=128,64,32", "ppo.critic_hidden=128,64,32"), optional=("stairs_up",),
-                terrain_overrides={"flat": ("iterations=500",)})
+                terrain_overrides={"flat": ("iterations=500", *C.LEGGED_GYM_FLAT)})
 """The evidence set (issue 11), trained by `--standard` and served from evidence/ by `--quick`.
 Flat ground stops at 500 iterations: PPO's evaluation reward there had reached 97 % of its
 1000-iteration value (evidence/README.md), and the set then fits the machine's 16 hours."""
 EVIDENCE_DIR = Path(__file__).resolve().parents[1] / "evidence"
 """The committed evidence: EVIDENCE_DIR/runs/<variant>/<terrain>/seed<k>/."""
-ALL = Plan(runs={t: C.VARIANTS for t in PAPER_TERRAINS}, seeds=1)
+ALL = Plan(runs={t: C.VARIANTS for t in PAPER_TERRAINS}, seeds=1, terrain_overrides={"flat": C.LEGGED_GYM_FLAT})
 """Every variant on the paper's six terrains (the plan of a budget without one of its own)."""
 PLANS = {
-    "smoke": Plan(runs={"flat": ("ppo", "ecim"), "rough": ("ppo", "ecim")}, seeds=1, threads=1),
+    "smoke": Plan(runs={"flat": ("ppo", "ecim"), "rough": ("ppo", "ecim")}, seeds=1, threads=1,
+                  terrain_overrides={"flat": C.LEGGED_GYM_FLAT}),
     "tiny": ALL,
     "standard": EVIDENCE,
     "paper": dataclasses.replace(ALL, seeds=3),

@@ -24,7 +24,7 @@ import types
 import typing
 from pathlib import Path
 
-from .config import BUDGETS, ENGINES, TERRAINS, VARIANTS, ECIMConfig, TrainConfig, variant_config
+from .config import BUDGETS, ENGINES, PRE_PLANT, TERRAINS, VARIANTS, ECIMConfig, TrainConfig, variant_config
 
 
 # ---------------------------------------------------------------------------
@@ -37,6 +37,9 @@ CHOICES = {
     "terrain": TERRAINS,
     "budget": tuple(BUDGETS),
     "ppo.schedule": ("adaptive", "fixed"),
+    "env.base_inertia": ("legged_gym", "menagerie"),
+    "env.actuator": ("lagged_pd", "pd"),
+    "env.cone": ("pyramidal", "elliptic"),
     "ecim.entropy_schedule": ("decay", "paper", "constant"),
     "ecim.pseudo_count_form": ("bellemare", "paper"),
     "ecim.novelty_state": ("proprio", "proprio+scan", "scan"),
@@ -275,6 +278,10 @@ def from_dict(d: dict) -> TrainConfig:
             if new_leaf in holder:
                 raise ValueError(f"config has both {old} (legacy) and {new}")
             holder[new_leaf] = holder.pop(old_leaf)
+    env = d.get("env")
+    if isinstance(env, dict) and "actuator" not in env:  # written before the plant settings existed
+        for k, v in PRE_PLANT.items():
+            env.setdefault(k, v)
     return validate(_build(TrainConfig, d, ""))
 
 
@@ -323,6 +330,9 @@ RANGES = {
     "env.base_contact_force": _POS, "env.max_init_terrain_level": _NONNEG, "env.num_rows": _AT_LEAST_1,
     "env.num_cols": _AT_LEAST_1, "env.tile_size": _POS, "env.ground_friction": _POS, "env.foot_friction": _POS,
     "env.push_interval_s": _POS, "env.max_push_vel_xy": _NONNEG, "env.noise_level": _NONNEG,
+    "env.actuator_kp": _NONNEG, "env.actuator_kd": _NONNEG, "env.actuator_lag_s": _NONNEG,
+    "env.joint_damping": _NONNEG, "env.joint_frictionloss": _NONNEG, "env.joint_armature": _NONNEG,
+    "env.impratio": (lambda v: v >= 1, ">= 1"), "env.noslip_iterations": _NONNEG,
     "ppo.init_std": _POS, "ppo.gamma": _UNIT, "ppo.lam": (lambda v: 0 <= v <= 1, "in [0, 1]"),
     "ppo.clip_param": _POS, "ppo.value_loss_coef": _NONNEG, "ppo.entropy_coef": _NONNEG,
     "ppo.num_learning_epochs": _AT_LEAST_1, "ppo.num_mini_batches": _AT_LEAST_1, "ppo.learning_rate": _POS,
@@ -375,8 +385,11 @@ def validate(cfg: TrainConfig) -> TrainConfig:
         for lo, hi in ranges:
             if lo > hi:
                 raise ValueError(f"{name}: a range's low end exceeds its high end ({format_value(value(name))})")
-    if cfg.env.friction_range[0] <= 0:
-        raise ValueError(f"env.friction_range must be > 0, got {format_value(cfg.env.friction_range)}")
+    if cfg.env.friction_range[0] < 0:
+        raise ValueError(f"env.friction_range must be >= 0, got {format_value(cfg.env.friction_range)}")
+    for name, n in (("env.foot_solref", 2), ("env.foot_solimp", 5)):
+        if len(value(name)) != n or not all(math.isfinite(x) for x in value(name)):
+            raise ValueError(f"env.{name[4:]} must be {n} finite numbers, got {format_value(value(name))!r}")
     if cfg.variant == "ppo" and cfg.ecim is not None:
         raise ValueError("variant 'ppo' takes no ECIM configuration (ecim must be None)")
     if cfg.ecim is not None:
