@@ -84,15 +84,26 @@ def _scan_grid() -> tuple[list[float], list[float]]:
     return [round(float(x), 6) for x in SCAN_X], [round(float(y), 6) for y in SCAN_Y]
 
 
-def _pd_gains() -> dict:
-    """kp, kd and torque limit of the 12 position actuators, read from the robot model."""
+def _pd_gains(env: dict) -> dict:
+    """kp, kd and torque limit of the 12 joints' PD law as the run's config sets it: the lagged PD
+    (actuator.py, with its lag) or the model's position actuators (a config without the plant
+    settings ran on those, config.PRE_PLANT)."""
     import mujoco
+    from .config import PRE_PLANT, EnvConfig
     from .env import MODEL_PATH
     m = mujoco.MjModel.from_xml_path(str(MODEL_PATH))
-    return dict(kp=[float(m.actuator_gainprm[i, 0]) for i in range(m.nu)],
-                kd=[float(-m.actuator_biasprm[i, 2]) for i in range(m.nu)],
-                torque_limit=[float(m.actuator_forcerange[i, 1]) for i in range(m.nu)],
-                actuators=[m.actuator(i).name for i in range(m.nu)])
+    out = dict(torque_limit=[float(m.actuator_forcerange[i, 1]) for i in range(m.nu)],
+               actuators=[m.actuator(i).name for i in range(m.nu)])
+    e = {**(PRE_PLANT if "actuator" not in env else {}), **env}
+    if e.get("actuator", EnvConfig().actuator) == "lagged_pd":
+        d = EnvConfig()
+        kp, kd = float(e.get("actuator_kp", d.actuator_kp)), float(e.get("actuator_kd", d.actuator_kd))
+        return dict(out, model="lagged_pd", kp=[kp] * m.nu, kd=[kd] * m.nu,
+                    lag_s=float(e.get("actuator_lag_s", d.actuator_lag_s)),
+                    law="before every physics step h: tau_cmd = kp (target - q) - kd qdot; "
+                        "tau += (1 - exp(-h / lag_s)) (tau_cmd - tau); tau = clip(tau, -limit, limit)")
+    return dict(out, model="pd", kp=[float(m.actuator_gainprm[i, 0]) for i in range(m.nu)],
+                kd=[float(-m.actuator_biasprm[i, 2]) for i in range(m.nu)])
 
 
 def policy_spec(cfg: dict, checkpoint=None, fmt: str | None = None) -> dict:
@@ -102,7 +113,10 @@ def policy_spec(cfg: dict, checkpoint=None, fmt: str | None = None) -> dict:
     xs, ys = _scan_grid()
     layout = observation_layout()
     num_obs = sum(p["size"] for p in layout)
-    sim_dt, decimation = float(env.get("sim_dt", 0.005)), int(env.get("decimation", 4))
+    from .config import PRE_PLANT
+    plant = PRE_PLANT if "actuator" not in env else {}  # a config written before the plant settings
+    sim_dt = float(env.get("sim_dt", plant.get("sim_dt", E.EnvConfig().sim_dt)))
+    decimation = int(env.get("decimation", plant.get("decimation", E.EnvConfig().decimation)))
     return {
         "format": fmt,
         "checkpoint": None if checkpoint is None else str(checkpoint),
@@ -118,7 +132,7 @@ def policy_spec(cfg: dict, checkpoint=None, fmt: str | None = None) -> dict:
                    "joint_target": "default_joint_angles + scale * clip(a, -clip, clip)"},
         "joints": list(E.JOINTS),
         "default_joint_angles": [float(x) for x in E.DEFAULT_JOINT_ANGLES],
-        "pd": _pd_gains(),
+        "pd": _pd_gains(env),
         "timing": {"policy_dt_s": sim_dt * decimation, "sim_dt_s": sim_dt, "decimation": decimation},
         "command_ranges": env.get("command_ranges"),
     }

@@ -179,7 +179,8 @@ def foot_figures(c: np.ndarray, v: np.ndarray, depth: np.ndarray, h: float) -> d
     slip = [float((speed[s:e] * c[s:e]).sum() * h) for s, e in stances]
     landing = [float((speed[s:min(e, s + land)] * c[s:min(e, s + land)]).sum() * h) for s, e in stances]
     med = lambda x: float(np.median(x)) if len(x) else float("nan")  # noqa: E731
-    return dict(slips=slip, landings=landing, contacts_per_s=len(onsets) / (T * h), short_gap_share=n_short / len(onsets) if onsets else 0.0,
+    return dict(slips=slip, landings=landing, contacts_per_s=len(onsets) / (T * h),
+                short_gap_share=float(n_short / len(onsets)) if onsets else 0.0,
                 stances=len(stances), slip_per_stance_m=med(slip), landing_slip_m=med(landing),
                 touchdown_speed_mps=med([speed[s] for s, _ in stances]), duty=float(c.mean()),
                 penetration_m=float(np.percentile(depth[c], 95)) if c.any() else float("nan"))
@@ -270,6 +271,46 @@ def text(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+SUMMARY = (("base_height_m", "base height [m]", "{:.3f}"), ("roll_deg", "mean roll [deg]", "{:+.1f}"),
+           ("stop_time", "most time at a stop", "{:.0%}"), ("slip_per_stance_m", "median slip per stance [m]", "{:.3f}"),
+           ("landing_slip_m", "median slip in first 60 ms [m]", "{:.3f}"),
+           ("contacts_per_s", "most contacts/s", "{:.1f}"), ("short_gap_share", "most after gaps <= 20 ms", "{:.0%}"),
+           ("penetration_m", "deepest p95 [mm]", "{:.1f}"), ("duty", "mean duty", "{:.2f}"),
+           ("LF-RH", "LF-RH", "{:+.2f}"), ("RF-LH", "RF-LH", "{:+.2f}"))
+"""The columns of the gait table (`summary`'s keys, their labels and formats)."""
+
+
+def summary(r: dict) -> dict:
+    """One robot's figures reduced to one number each (SUMMARY): the worst joint and foot where the
+    targets bound the worst one, the pooled medians of slip, the mean duty."""
+    return dict(base_height_m=r["base_height_m"], roll_deg=r["roll_deg"], stop_time=max(r["stop_time"].values()),
+                slip_per_stance_m=r["slip_per_stance_median_m"], landing_slip_m=r["landing_slip_median_m"],
+                contacts_per_s=max(r["contacts_per_s"].values()), short_gap_share=max(r["short_gap_share"].values()),
+                penetration_m=1000 * max(r["penetration_m"].values()), duty=float(np.mean(list(r["duty"].values()))),
+                **r["diagonal_pairing"])
+
+
+def summary_table(rows: list[tuple[str, dict]]) -> list[str]:
+    """Markdown lines: one row per (name, summary) pair; "—" for an undefined figure."""
+    cell = lambda f, x: "—" if x is None or (isinstance(x, float) and np.isnan(x)) else f.format(x)  # noqa: E731
+    return (["| run | " + " | ".join(c[1] for c in SUMMARY) + " |", "|---|" + "---|" * len(SUMMARY)]
+            + [f"| {name} | " + " | ".join(cell(f, s.get(k)) for k, _, f in SUMMARY) + " |" for name, s in rows])
+
+
+def measure_policy(policy, command=(1.0, 0.0, 0.0), seconds: float = 6.0, settle: float = 1.0, level: int = 0,
+                   terrain: str | None = None, seed: int = 0) -> tuple[dict, np.ndarray]:
+    """`measure` of one robot of a policy file on its own plant and terrain (row `level`): (figures, contacts
+    [T, 4]); a robot that falls raises ValueError."""
+    from .env import AnymalEnv
+    from .evaluate import load_policy
+    from .video import env_config_of
+    ac, cfg = load_policy(policy)
+    env = AnymalEnv(terrain or cfg["terrain"], 1, seed=seed, nthread=1, cfg=env_config_of(cfg))
+    env.set_levels(level)
+    (r,), C = measure(ac, env, [command], seconds, settle)
+    return r, C[:, 0]
+
+
 def run(args) -> int:
     from .env import AnymalEnv
     from .evaluate import load_policy
@@ -283,7 +324,7 @@ def run(args) -> int:
     if not 0 <= args.level < env_cfg.num_rows:
         raise ValueError(f"--level must be in 0..{env_cfg.num_rows - 1}, got {args.level}")
     env = AnymalEnv(args.terrain or cfg["terrain"], len(commands), seed=args.seed, nthread=1, cfg=env_cfg)
-    env.set_levels(args.level)
+    env.set_levels(args.level)  # a reset spawns there
     rows, C = measure(ac, env, commands, args.seconds, args.settle)
     print(json.dumps(rows, indent=2) if args.json else text(rows))
     if args.out is not None:

@@ -199,8 +199,21 @@ def served_sections(s: dict) -> tuple[list[str], dict, str]:
           "difference |a - b| / max(|a|, |b|) with its column.", ""]
     L += [f"* {provenance_line(c)} (run made at commit {c['made_at']}, re-run at {c['checked_at']})"
           for c in checks] or ["No run to check" + (" (--check-iterations 0)." if not s["check_iterations"] else ".")]
+    gaits = s.get("gait", [])
+    if gaits:
+        from .gait import summary_table
+        L += ["", "### Gait of the committed final policies", "",
+              "Each final policy walks one robot at 1 m/s on its terrain's easiest row in clean conditions, 6 s after "
+              "1 s of settling, recorded at every physics step (`ecim_ref.gait`; `python -m ecim_ref gait POLICY`); "
+              "the largest figure of any joint or foot where a target bounds the worst one, medians of slip pooled "
+              "over the four feet's stances.", ""]
+        for t in dict.fromkeys(g["terrain"] for g in gaits):
+            L += [f"**{t}**", ""] + summary_table(
+                [(g["run"] + (f" ({g['note']})" if g["note"] else ""), g) for g in gaits if g["terrain"] == t]) + [""]
+        L += ["Contacts over 2 s, each variant's first seed (black: the foot touches the ground):", ""]
+        L += [f"![{name}](figures/{name})" for name in s.get("diagrams", {})] + [""]
     fresh_md = "\n".join(["# Fresh evaluation of the committed final policies", "", text, ""] + table) + "\n"
-    csvs = {"evidence_status.csv": status, "fresh_evaluation.csv": fresh, "provenance.csv": checks}
+    csvs = {"evidence_status.csv": status, "fresh_evaluation.csv": fresh, "provenance.csv": checks, "gait.csv": gaits}
     return L + [""], {k: v or [{"note": "no data"}] for k, v in csvs.items()}, fresh_md
 
 
@@ -370,12 +383,14 @@ def build_report(results_dir, out_dir=None, r_star_fraction: float = A.R_STAR_FR
     out = Path(out_dir) if out_dir is not None else Path(dirs[0]) / "report"
     claim_rows, diffs = claims(a), A.differences(a)
     figs = figures(a)
+    names = list(figs)  # the report's own figures; the served contact diagrams are listed by their section
     csvs = tables(a, claim_rows, diffs)
     served_lines, texts = (), {}
     if served is not None:
         served_lines, served_csvs, texts["fresh_evaluation.md"] = served_sections(served)
         csvs.update(served_csvs)
-    md = render_markdown(a, list(figs), claim_rows, diffs, served_lines, left_out)
+        figs.update(served.get("diagrams", {}))
+    md = render_markdown(a, names, claim_rows, diffs, served_lines, left_out)
     try:
         for sub in ("tables", "figures"):
             (out / sub).mkdir(parents=True, exist_ok=True)

@@ -188,6 +188,32 @@ def fresh_evaluation(run_dir: Path, eval_seed: int = FRESH_EVAL_SEED) -> tuple[d
     return row, secs
 
 
+def gait_rows(plan, echo=print) -> tuple[list[dict], dict]:
+    """The gait of every committed final policy (gait.measure_policy: one robot at 1 m/s, 6 s at every
+    physics step on its terrain's easiest row) as gait.summary rows, and the contact diagram (2 s) of each
+    variant's first seed per terrain: {file name: PNG bytes}."""
+    from . import gait
+    from .train import POLICY
+    rows, diagrams = [], {}
+    for r in plan:
+        if not (r.out / POLICY).is_file():
+            continue
+        c = r.cfg
+        row = dict(run=r.name, variant=c.variant, terrain=c.terrain, seed=c.seed)
+        try:
+            g, C = gait.measure_policy(r.out / POLICY)
+        except ValueError as e:  # the robot fell
+            rows.append(dict(row, note=str(e)))
+            echo(f"gait {r.name}: {e}")
+            continue
+        rows.append(dict(row, **gait.summary(g), note=""))
+        name = f"contacts_{c.variant}_{c.terrain}.png"
+        if name not in diagrams:
+            diagrams[name] = gait.contact_diagram(C, g["physics_dt"], f"{r.name}, 1 m/s, 2 s")
+        echo(f"gait {r.name}: " + ", ".join(f"{k} {v:.3g}" for k, v in gait.summary(g).items()))
+    return rows, diagrams
+
+
 def _status_rows(plan, optional=()) -> list[dict]:
     return [dict(run=r.name, variant=r.cfg.variant, terrain=r.cfg.terrain, seed=r.cfg.seed,
                  status={"new": "not yet run"}.get(r.status, r.status), iterations=r.done,
@@ -225,6 +251,7 @@ def serve(plan, out=None, check_iterations: int = CHECK_ITERATIONS, eval_seed: i
             echo(f"fresh evaluation (seed {eval_seed}) {row['run']}: reward {row['reward']:.3f} (committed "
                  f"{row['reward_committed']:.3f}), distance {row['distance']:.2f} m ({row['distance_committed']:.2f}), "
                  f"falls {row['falls']:g} ({row['falls_committed']:g}), {secs:.1f} s")
+    gaits, diagrams = gait_rows(plan, echo)
     checks = []
     if check_iterations:
         for r in check_runs(plan, machine()):
@@ -232,7 +259,7 @@ def serve(plan, out=None, check_iterations: int = CHECK_ITERATIONS, eval_seed: i
             checks.append(c)
             echo(f"provenance {provenance_line(c)} ({secs:.0f} s)")
     served = dict(status=status, fresh=fresh, provenance=checks, eval_seed=eval_seed, evidence=str(evidence),
-                  check_iterations=check_iterations)
+                  check_iterations=check_iterations, gait=gaits, diagrams=diagrams)
     md = build_report(evidence, out / "report", served=served, finished_only=True)
     echo(f"report: {md}")
     echo(f"served in {time.perf_counter() - t_start:.0f} s")

@@ -2,16 +2,17 @@
 
     python scripts/contact_study.py POLICY [--out docs/contact_study] [--candidates a,b,...]
 
-The same deterministic policy (its own plant otherwise: a config.json without the plant keys loads
-with config.PRE_PLANT) walks one robot at 1 m/s on flat ground for 6 s after 1 s of settling under
+The same deterministic policy (its own robot and actuator: a config.json without the plant keys
+loads with config.PRE_PLANT) walks one robot at 1 m/s on flat ground for 6 s after 1 s of settling under
 each candidate (`CANDIDATES`: physics step with the decimation that keeps the policy at 50 Hz, the
-feet's solref and solimp, the friction cone, noslip iterations, armature), recorded at every physics
+feet's solref and solimp, the friction cone, noslip iterations, armature; each on top of the contact
+before, on the policy's own robot and actuator), recorded at every physics
 step by `ecim_ref.gait`. Per candidate: the median slip per stance and in the first 60 ms of a stance
 (pooled over the four feet), the largest share of a foot's contacts after gaps <= 20 ms (bounce),
 the most contacts per second of any foot, the deepest foot penetration (p95), the sink of a robot
 standing with zero actions between t = 10 s and 19.5 s (feet that creep), and the cost: policy
 steps per second of `bench env` on rough (1024 robots, 2 threads, the candidate on the new plant's
-robot and actuator). Writes OUT.md and OUT.json.
+robot and actuator; the first row: the whole plant before, the cost reference). Writes OUT.md and OUT.json.
 """
 import argparse
 import dataclasses
@@ -23,14 +24,15 @@ import numpy as np
 import torch
 
 from ecim_ref import bench, gait
-from ecim_ref.config import EVAL_OFF, EnvConfig
+from ecim_ref.config import EVAL_OFF, PRE_PLANT, EnvConfig
 from ecim_ref.env import AnymalEnv
 from ecim_ref.evaluate import load_policy
 from ecim_ref.files import atomic_write_text
 from ecim_ref.video import env_config_of
 
+BEFORE = "dt 5 ms, solref 0.02, pyramidal, noslip 3 (before)"
 CANDIDATES = {
-    "dt 5 ms, solref 0.02, pyramidal, noslip 3 (before)": {},
+    BEFORE: {},
     "dt 5 ms, solref 0.01": dict(foot_solref=(0.01, 1.0)),
     "dt 5 ms, solref 0.01, solimp 0.95-0.99": dict(foot_solref=(0.01, 1.0), foot_solimp=(0.95, 0.99, 0.001, 0.5, 2.0)),
     "dt 5 ms, solref 0.01, elliptic, impratio 100, noslip 0": dict(foot_solref=(0.01, 1.0), cone="elliptic",
@@ -38,11 +40,15 @@ CANDIDATES = {
     "dt 5 ms, solref 0.01, armature 0.01": dict(foot_solref=(0.01, 1.0), joint_armature=0.01),
     "dt 5 ms, solref 0.01, damping ratio 2": dict(foot_solref=(0.01, 2.0)),
     "dt 2.5 ms, solref 0.005": dict(sim_dt=0.0025, decimation=8, foot_solref=(0.005, 1.0)),
-    "dt 2.5 ms, solref 0.005, elliptic, impratio 100, noslip 0": dict(sim_dt=0.0025, decimation=8,
-                                                                      foot_solref=(0.005, 1.0), cone="elliptic",
-                                                                      impratio=100.0, noslip_iterations=0),
+    "dt 2.5 ms, solref 0.005, elliptic, impratio 100, noslip 0 (chosen)": dict(
+        sim_dt=0.0025, decimation=8, foot_solref=(0.005, 1.0), cone="elliptic", impratio=100.0, noslip_iterations=0),
+    "dt 2.5 ms, solref 0.005 damping ratio 2, elliptic, impratio 100, noslip 0": dict(
+        sim_dt=0.0025, decimation=8, foot_solref=(0.005, 2.0), cone="elliptic", impratio=100.0, noslip_iterations=0),
+    "dt 2.5 ms, solref 0.01, elliptic, impratio 100, noslip 0": dict(
+        sim_dt=0.0025, decimation=8, foot_solref=(0.01, 1.0), cone="elliptic", impratio=100.0, noslip_iterations=0),
 }
-"""Candidate settings (EnvConfig fields) on top of the policy's own plant."""
+"""Candidate contact settings (EnvConfig fields), each on top of the contact before (config.PRE_PLANT's
+CONTACT_KEYS), on the policy's own robot and actuator."""
 CONTACT_KEYS = ("sim_dt", "decimation", "foot_solref", "foot_solimp", "cone", "impratio", "noslip_iterations",
                 "joint_armature")
 
@@ -59,23 +65,26 @@ def sink_mm(cfg: EnvConfig) -> float:
     return 1000.0 * (h[int(round(10.0 / env.dt)) - 1] - h[-1])
 
 
-def study(policy: Path, names) -> list[dict]:
+def study(policy: Path, names, cost: bool = True) -> list[dict]:
     ac, saved = load_policy(policy)
     own = env_config_of(saved)
     rows = []
     for name in names:
-        cfg = dataclasses.replace(own, **CANDIDATES[name])
+        base = {k: PRE_PLANT.get(k, getattr(EnvConfig(), k)) for k in CONTACT_KEYS}  # the contact before
+        cfg = dataclasses.replace(own, **{**base, **CANDIDATES[name]})
         env = AnymalEnv("flat", 1, seed=0, nthread=1, cfg=cfg)
         (g,), _ = gait.measure(ac, env, [(1.0, 0.0, 0.0)], seconds=6.0, settle=1.0)
         cost_cfg = dataclasses.replace(EnvConfig(), **{k: getattr(cfg, k) for k in CONTACT_KEYS})
-        b = bench.bench_env("rough", 1024, 2, 100, warmup=10, chunks=5, cfg=cost_cfg)
+        if name == BEFORE:
+            cost_cfg = dataclasses.replace(EnvConfig(), **PRE_PLANT)  # the whole plant before: the cost reference
+        b = bench.bench_env("rough", 1024, 2, 100, warmup=10, chunks=5, cfg=cost_cfg) if cost else None
         rows.append(dict(candidate=name, settings={k: getattr(cfg, k) for k in CONTACT_KEYS},
                          slip_per_stance_m=g["slip_per_stance_median_m"], landing_slip_m=g["landing_slip_median_m"],
                          short_gap_share=max(g["short_gap_share"].values()),
                          contacts_per_s=max(g["contacts_per_s"].values()),
                          penetration_mm=1000 * max(g["penetration_m"].values()),
                          touchdown_speed_mps=float(np.nanmedian(list(g["touchdown_speed_mps"].values()))),
-                         sink_mm=sink_mm(cfg), env_steps_per_s=b["env_steps_per_s"]))
+                         sink_mm=sink_mm(cfg), env_steps_per_s=b["env_steps_per_s"] if b else float("nan")))
         print(f"{name}: {rows[-1]}", file=sys.stderr, flush=True)
     return rows
 
@@ -83,16 +92,18 @@ def study(policy: Path, names) -> list[dict]:
 def table(rows: list[dict], policy: Path) -> str:
     base = rows[0]["env_steps_per_s"]
     out = [f"Contact study of `{policy}` at 1 m/s on flat ground, 6 s at every physics step "
-           f"(`python scripts/contact_study.py {policy}`); cost on rough, 1024 robots, 2 threads, relative to "
-           "the first row (standing robots, zero actions; the new robot and actuator).", "",
+           f"(`python scripts/contact_study.py {policy}`); cost: `bench env` on rough, 1024 robots, 2 threads, standing "
+           "robots, zero actions, on legged_gym's robot and lagged PD with the row's contact settings, the first "
+           "row on the whole plant before (robot, PD and contact), relative to that first row.", "",
            "| candidate | median slip per stance [mm] | median slip in first 60 ms [mm] | most contacts after gaps <= 20 ms "
            "| most contacts/s | deepest penetration p95 [mm] | touch-down speed [m/s] | standing sink 10-19.5 s [mm] "
            "| policy steps/s on rough | cost per step |", "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         out.append(f"| {r['candidate']} | {1000 * r['slip_per_stance_m']:.1f} | {1000 * r['landing_slip_m']:.1f} | "
                    f"{r['short_gap_share']:.0%} | {r['contacts_per_s']:.1f} | {r['penetration_mm']:.1f} | "
-                   f"{r['touchdown_speed_mps']:.2f} | {r['sink_mm']:.2f} | {r['env_steps_per_s']:.0f} | "
-                   f"{base / r['env_steps_per_s']:.2f} |")
+                   f"{r['touchdown_speed_mps']:.2f} | {r['sink_mm']:.2f} | " + (
+                       f"{r['env_steps_per_s']:.0f} | {base / r['env_steps_per_s']:.2f} |"
+                       if np.isfinite(r["env_steps_per_s"]) else "— | — |"))
     return "\n".join(out) + "\n"
 
 
@@ -101,6 +112,7 @@ def main(argv=None) -> int:
     p.add_argument("policy", type=Path)
     p.add_argument("--out", type=Path, default=Path("docs/contact_study"))
     p.add_argument("--candidates", default=None, help="comma-separated indices into CANDIDATES (default: all)")
+    p.add_argument("--no-cost", action="store_true", help="skip the cost column (it does not depend on the policy)")
     a = p.parse_args(argv)
     names = list(CANDIDATES)
     if a.candidates:
@@ -112,7 +124,7 @@ def main(argv=None) -> int:
     if not a.policy.is_file():
         print(f"error: no policy file {a.policy}", file=sys.stderr)
         return 2
-    rows = study(a.policy, names)
+    rows = study(a.policy, names, cost=not a.no_cost)
     md = table(rows, a.policy)
     print(md)
     atomic_write_text(a.out.with_suffix(".md"), md)

@@ -19,8 +19,8 @@ def _pd(**kw):
 
 
 def test_a_held_error_step_reaches_45_percent_after_5_ms_and_over_90_after_20():
-    pd, one, zero = _pd(), torch.ones(1, 1, dtype=torch.float64), torch.zeros(1, 1, dtype=torch.float64)
-    tau = [float(pd.torque(0.5 * one, zero, zero)) for _ in range(4)]  # 0.5 rad: kp * 0.5 = 40 N m
+    pd, one, zero = _pd(sim_dt=0.005), torch.ones(1, 1, dtype=torch.float64), torch.zeros(1, 1, dtype=torch.float64)
+    tau = [float(pd.torque(0.5 * one, zero, zero)) for _ in range(4)]  # 0.5 rad: kp * 0.5 = 40 N m, 5 ms steps
     assert tau[0] == pytest.approx(40.0 * (1 - math.exp(-0.005 / 0.0084)), rel=1e-12)  # 44.9 %
     assert tau[0] / 40.0 == pytest.approx(0.45, abs=0.01)
     assert tau[3] / 40.0 == pytest.approx(1 - math.exp(-0.020 / 0.0084), rel=1e-12) and tau[3] / 40.0 > 0.9
@@ -29,9 +29,9 @@ def test_a_held_error_step_reaches_45_percent_after_5_ms_and_over_90_after_20():
 
 def test_the_lag_is_the_same_in_time_at_another_physics_step():
     one, zero = torch.ones(1, 1, dtype=torch.float64), torch.zeros(1, 1, dtype=torch.float64)
-    fine = _pd(sim_dt=0.0025)
-    tau = [float(fine.torque(one, zero, zero)) for _ in range(2)]  # two steps of 2.5 ms = 5 ms
-    assert tau[1] / CFG.actuator_kp == pytest.approx(1 - math.exp(-0.005 / 0.0084), rel=1e-12)
+    fine = _pd(sim_dt=0.001)
+    tau = [float(fine.torque(one, zero, zero)) for _ in range(5)]  # five steps of 1 ms = 5 ms
+    assert tau[4] / CFG.actuator_kp == pytest.approx(1 - math.exp(-0.005 / 0.0084), rel=1e-12)
 
 
 def test_torque_is_clipped_and_no_lag_is_the_plain_pd_law():

@@ -325,6 +325,9 @@ def test_substep_recording_keeps_the_physics_and_differences_at_the_sim_step():
         o2, _, _, info = rec.step(a)
         assert torch.equal(o1, o2)  # one substep at a time is the same simulation
         sub = info["substeps"]
-        assert sub["torques"].shape == (2, 4, 12) and sub["dt"] == 0.005
-        dv = (sub["joint_acc"].double() * 0.005).sum(1)  # sum_k a_k h = qdot_end - qdot_start
+        cfg = rec.cfg
+        assert sub["torques"].shape == (2, cfg.decimation, 12) and sub["dt"] == cfg.sim_dt
+        assert sub["qpos"].shape == (2, cfg.decimation, rec.model.nq)
+        assert torch.equal(sub["qpos"][:, -1], rec.engine.qpos.float())  # the last substep is the step's end
+        dv = (sub["joint_acc"].double() * cfg.sim_dt).sum(1)  # sum_k a_k h = qdot_end - qdot_start
         assert torch.allclose(dv, rec.engine.qvel[:, 6:] - v0, atol=1e-3)

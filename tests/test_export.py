@@ -16,7 +16,7 @@ from ecim_ref.__main__ import main as cli
 from ecim_ref.evaluate import load_policy
 
 ROOT = Path(__file__).resolve().parents[1]
-POLICY = ROOT / "evidence" / "ppo_flat_1000" / "policy.pt"  # a committed trained policy
+POLICY = ROOT / "evidence" / "archive" / "ppo_flat_1000" / "policy.pt"  # a committed trained policy
 
 
 @pytest.fixture(scope="module")
@@ -76,6 +76,18 @@ def test_json_layout_and_action_fields(policy):
     assert spec["pd"]["kp"][0] == 80.0 and spec["pd"]["kd"][0] == 2.0
     assert spec["timing"]["policy_dt_s"] == pytest.approx(0.02)
     json.dumps(spec)  # plain JSON
+
+
+def test_json_names_the_actuator_the_run_trained_with():
+    """A config with the plant settings (today's defaults) ran the lagged PD at 2.5 ms x 8; the committed
+    policy's config has none and ran MuJoCo's PD at 5 ms x 4 (config.PRE_PLANT)."""
+    from ecim_ref.config import EnvConfig, TrainConfig, to_dict
+    spec = export.policy_spec(to_dict(TrainConfig()))
+    e = EnvConfig()
+    assert spec["pd"]["model"] == "lagged_pd" and spec["pd"]["lag_s"] == e.actuator_lag_s
+    assert spec["pd"]["kp"] == [e.actuator_kp] * 12 and spec["pd"]["kd"] == [e.actuator_kd] * 12
+    assert spec["timing"] == {"policy_dt_s": pytest.approx(0.02), "sim_dt_s": e.sim_dt, "decimation": e.decimation}
+    assert export.policy_spec({"env": {}})["pd"]["model"] == "pd"
 
 
 @pytest.mark.mujoco

@@ -1,4 +1,4 @@
-"""gait.py: the gait figures on a hand-made trot, and on a committed walking policy."""
+"""gait.py: the gait figures at every physics step, on hand-made contacts and on a committed policy."""
 
 import numpy as np
 import pytest
@@ -6,43 +6,77 @@ import pytest
 from conftest import ROOT
 from ecim_ref import gait
 
-POLICY = ROOT / "evidence" / "ppo_flat_1000" / "policy.pt"
+OLD_POLICY = ROOT / "evidence" / "archive" / "runs" / "ppo" / "flat" / "seed1" / "policy.pt"
+"""A policy of the plant before legged_gym's robot (its config.json loads with config.PRE_PLANT)."""
+H = 0.005
 
 
-def test_figures_of_a_hand_made_trot():
-    """Diagonal pairs alternate every 10 steps of 0.02 s: duty 0.5, 2.5 touch-downs per second,
-    LF-RH +1 and LF-RF -1; the feet are planted except RH, which slides at 0.3 m/s."""
-    T, dt = 80, 0.02
-    phase = (np.arange(T) // 10) % 2 == 0
+def test_a_foot_with_a_bounce_and_a_slide():
+    """Stance 40 steps, air 40, stance 40 with a 2-step bounce (10 ms) 10 steps in, air 38: the bounce is
+    one contact after a short gap and is bridged into the stance; the foot slides at 0.5 m/s only in the
+    first 8 steps of each stance and penetrates 4 mm."""
+    c = np.zeros(160, bool)
+    c[0:40] = True
+    c[80:90] = True
+    c[92:122] = True
+    v = np.zeros((160, 2))
+    v[0:8, 0] = v[80:88, 0] = 0.5
+    v[~c] = 3.0  # a swinging foot is fast: never counted as slip
+    depth = np.where(c, 0.004, -0.05)
+    f = gait.foot_figures(c, v, depth, H)
+    assert f["contacts_per_s"] == pytest.approx(3 / (160 * H))  # onsets at 0, 80, 92
+    assert f["short_gap_share"] == pytest.approx(1 / 3)  # the onset at 92 follows 2 steps in the air
+    assert f["stances"] == 2
+    assert f["slip_per_stance_m"] == pytest.approx(8 * 0.5 * H)  # 2 cm in each stance
+    assert f["landing_slip_m"] == pytest.approx(8 * 0.5 * H)  # all of it in the first 60 ms
+    assert f["touchdown_speed_mps"] == pytest.approx(0.5)
+    assert f["duty"] == pytest.approx(80 / 160)
+    assert f["penetration_m"] == pytest.approx(0.004)
+
+
+def test_a_trot_pairs_the_diagonals_and_the_stop_time_counts_joints_at_their_range():
+    T, n = 200, 1
+    phase = (np.arange(T) // 25) % 2 == 0
     C = np.stack([phase, ~phase, ~phase, phase], axis=1)[:, None, :]  # LF, RF, LH, RH
-    FB = np.tile(np.array([[0.3, 0.25, 0], [0.3, -0.25, 0], [-0.3, 0.25, 0], [-0.3, -0.25, 0]]), (T, 1, 1, 1))
-    FW = FB.copy()
-    FW[:, 0, 3, 0] += 0.3 * dt * np.arange(T)  # RH slides forward at 0.3 m/s
-    H = np.full((T, 1), 0.55)
-    A = np.zeros((T, 1, 4))
-    (r,) = gait.figures(H, FB, FW, C, A, dt, [(1.0, 0.0, 0.0)])
-    assert r["base_height"] == pytest.approx(0.55)
-    assert r["contact_correlation"]["LF-RH"] == pytest.approx(1.0)
+    stop = np.zeros((T, n, 12), bool)
+    stop[:50, 0, 0] = True  # LF_HAA at its stop a quarter of the time
+    kin = dict(height=np.full((T, n), 0.5), roll=np.full((T, n), np.radians(2.0)),
+               feet_b=np.tile(np.array([[0.3, 0.25, -0.5], [0.3, -0.25, -0.5], [-0.3, 0.25, -0.5],
+                                        [-0.3, -0.25, -0.5]]), (T, n, 1, 1)),
+               v_low=np.zeros((T, n, 4, 2)), depth=np.zeros((T, n, 4)), stop=stop, haa=np.zeros((T, n, 4)))
+    (r,) = gait.figures(C, kin, H, [(1.0, 0.0, 0.0)])
+    assert r["diagonal_pairing"] == pytest.approx({"LF-RH": 1.0, "RF-LH": 1.0})
     assert r["contact_correlation"]["LF-RF"] == pytest.approx(-1.0)
-    for leg, g in r["legs"].items():
-        assert g["duty"] == pytest.approx(0.5)
-        # LF and RH start in contact: 3 touch-downs in 1.6 s; RF and LH start in the air: 4
-        assert g["touchdowns_per_s"] == pytest.approx((3 if leg in ("LF", "RH") else 4) / 1.6)
-        assert g["slip"] == pytest.approx(0.3 if leg == "RH" else 0.0, abs=1e-12)
-    assert (r["legs"]["LF"]["y"], r["legs"]["RH"]["x"]) == (0.25, -0.3)
+    assert r["roll_deg"] == pytest.approx(2.0) and r["base_height_m"] == pytest.approx(0.5)
+    assert r["stop_time"]["LF_HAA"] == pytest.approx(0.25) and max(list(r["stop_time"].values())[1:]) == 0
+    assert r["duty"] == pytest.approx({leg: 0.5 for leg in gait.LEGS})
+    assert r["contacts_per_s"]["RF"] == pytest.approx(4 / (T * H))  # RF lands at steps 25, 75, 125, 175
+    assert r["feet"]["LF"]["y"] == pytest.approx(0.25)
+    png = gait.contact_diagram(C[:, 0], H, "trot")
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 @pytest.mark.mujoco
-def test_a_walking_policy_has_a_physical_gait():
+def test_the_instrument_sees_the_old_plants_brace_and_bounce():
+    """The old plant's ppo/flat/seed1 at 1 m/s: its LF hip abduction rests on its stop and its right hind foot
+    bounces (most of its contacts after gaps of at most 20 ms), as the study of that plant measured."""
     from ecim_ref.env import AnymalEnv
     from ecim_ref.evaluate import load_policy
     from ecim_ref.video import env_config_of
-    ac, cfg = load_policy(POLICY)
+    ac, cfg = load_policy(OLD_POLICY)
     env = AnymalEnv("flat", 1, seed=0, nthread=1, cfg=env_config_of(cfg))
-    (r,) = gait.measure(ac, env, [(1.0, 0.0, 0.0)], seconds=1.0, settle=0.5)
-    assert 0.3 < r["base_height"] < 0.7  # standing ANYmal C: about 0.5-0.6 m
-    g = r["legs"]
-    assert g["LF"]["y"] > 0 > g["RF"]["y"] and g["LH"]["y"] > 0 > g["RH"]["y"]  # left feet on the left
-    assert min(g["LF"]["x"], g["RF"]["x"]) > 0 > max(g["LH"]["x"], g["RH"]["x"])  # front feet in front
-    assert all(0 < x["duty"] < 1 and x["touchdowns_per_s"] > 0 for x in g.values())  # every foot steps
-    assert all(-1 <= v <= 1 for v in r["contact_correlation"].values())
+    (r,), C = gait.measure(ac, env, [(1.0, 0.0, 0.0)], seconds=2.0, settle=1.0)
+    assert C.shape == (int(round(2.0 / 0.005)), 1, 4)  # every physics step of the old plant's 5 ms
+    assert r["stop_time"]["LF_HAA"] > 0.9
+    assert r["short_gap_share"]["RH"] > 0.5 and r["contacts_per_s"]["RH"] > 10
+    assert 0.3 < r["base_height_m"] < 0.7
+    f = r["feet"]
+    assert f["LF"]["y"] > 0 > f["RF"]["y"] and min(f["LF"]["x"], f["RF"]["x"]) > 0 > max(f["LH"]["x"], f["RH"]["x"])
+
+
+@pytest.mark.mujoco
+def test_robustness_counts_falls_per_robot_episode_under_pushes():
+    from ecim_ref import bench
+    r = bench.bench_robustness(OLD_POLICY, "flat", robots=8, seconds=2.0, push_interval_s=0.5, nthread=1)
+    assert r["robot_episodes"] == pytest.approx(8 * 2.0 / 20.0) and r["max_push_vel_xy"] == 1.0
+    assert 0 <= r["falls"] <= 8 and r["fall_rate"] == pytest.approx(r["falls"] / r["robot_episodes"])

@@ -11,7 +11,7 @@ import pytest
 from ecim_ref import play, video
 
 ROOT = Path(__file__).resolve().parents[1]
-POLICY = ROOT / "evidence" / "ppo_flat_1000" / "policy.pt"  # a committed trained policy
+POLICY = ROOT / "evidence" / "archive" / "ppo_flat_1000" / "policy.pt"  # a committed trained policy
 
 
 def test_schedule_parsing():

@@ -90,7 +90,7 @@ def test_a_finished_plan_is_not_retrained_nor_calibrated(uninterrupted):
     said = []
     before = (ref / "runs/ppo/flat/seed1/checkpoint.pt").stat().st_mtime_ns
     md = reproduce("smoke", out=ref, calibration=True, progress=False, echo=said.append)
-    assert "status: 4 finished" in said[0] and not any("calibrating" in s for s in said)
+    assert any("status: 4 finished" in s for s in said) and not any("calibrating" in s for s in said)
     assert said[-1] == f"report: {md}"
     assert (ref / "runs/ppo/flat/seed1/checkpoint.pt").stat().st_mtime_ns == before
 
