@@ -78,7 +78,7 @@ class EnvConfig:
     """dry friction of every joint, N m (legged_gym's URDF: 0; Menagerie: 0.1)."""
     joint_armature: float = 0.0
     """rotor inertia added to every joint, kg m^2."""
-    foot_solref: Tuple[float, ...] = (0.005, 1.0)
+    foot_solref: Tuple[float, ...] = (0.01, 2.0)
     """MuJoCo solref (time constant s, damping ratio) of the feet's contacts."""
     foot_solimp: Tuple[float, ...] = (0.9, 0.95, 0.001, 0.5, 2.0)
     """MuJoCo solimp of the feet's contacts."""

@@ -40,12 +40,16 @@ CANDIDATES = {
     "dt 5 ms, solref 0.01, armature 0.01": dict(foot_solref=(0.01, 1.0), joint_armature=0.01),
     "dt 5 ms, solref 0.01, damping ratio 2": dict(foot_solref=(0.01, 2.0)),
     "dt 2.5 ms, solref 0.005": dict(sim_dt=0.0025, decimation=8, foot_solref=(0.005, 1.0)),
-    "dt 2.5 ms, solref 0.005, elliptic, impratio 100, noslip 0 (chosen)": dict(
+    "dt 2.5 ms, solref 0.005, elliptic, impratio 100, noslip 0": dict(
         sim_dt=0.0025, decimation=8, foot_solref=(0.005, 1.0), cone="elliptic", impratio=100.0, noslip_iterations=0),
-    "dt 2.5 ms, solref 0.005 damping ratio 2, elliptic, impratio 100, noslip 0": dict(
-        sim_dt=0.0025, decimation=8, foot_solref=(0.005, 2.0), cone="elliptic", impratio=100.0, noslip_iterations=0),
     "dt 2.5 ms, solref 0.01, elliptic, impratio 100, noslip 0": dict(
         sim_dt=0.0025, decimation=8, foot_solref=(0.01, 1.0), cone="elliptic", impratio=100.0, noslip_iterations=0),
+    "dt 2.5 ms, solref 0.01 damping ratio 2, elliptic, impratio 100, noslip 0 (chosen)": dict(
+        sim_dt=0.0025, decimation=8, foot_solref=(0.01, 2.0), cone="elliptic", impratio=100.0, noslip_iterations=0),
+    "dt 2.5 ms, solref 0.015 damping ratio 2, elliptic, impratio 100, noslip 0": dict(
+        sim_dt=0.0025, decimation=8, foot_solref=(0.015, 2.0), cone="elliptic", impratio=100.0, noslip_iterations=0),
+    "dt 5 ms, solref 0.015 damping ratio 2, elliptic, impratio 100, noslip 0": dict(
+        foot_solref=(0.015, 2.0), cone="elliptic", impratio=100.0, noslip_iterations=0),
 }
 """Candidate contact settings (EnvConfig fields), each on top of the contact before (config.PRE_PLANT's
 CONTACT_KEYS), on the policy's own robot and actuator."""

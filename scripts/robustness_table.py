@@ -1,0 +1,46 @@
+"""Falls of every final policy under the training's commands and pushes, on flat and on rough at a middle row.
+
+    python scripts/robustness_table.py RESULTS [--terrains flat,rough] [--robots 128] [--seconds 20]
+
+For each RESULTS/runs/<variant>/<terrain>/seed<k>/policy.pt, `bench.bench_robustness` on each of
+--terrains (rough at its middle row): the robots walk with commands drawn from the run's training
+ranges (resampled as in training, the slow ones included) and a push of the training's size every
+5 s; a fall is an episode ended by base contact. Prints a Markdown table of falls per robot-episode.
+"""
+import argparse
+import sys
+from pathlib import Path
+
+from ecim_ref import bench
+from ecim_ref.config import VARIANTS
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("results", type=Path)
+    p.add_argument("--terrains", default="flat,rough")
+    p.add_argument("--robots", type=int, default=128)
+    p.add_argument("--seconds", type=float, default=20.0)
+    a = p.parse_args(argv)
+    terrains = [t.strip() for t in a.terrains.split(",") if t.strip()]
+    runs = sorted(q for v in VARIANTS for q in (a.results / "runs" / v).glob("*/seed*/policy.pt"))
+    if not runs:
+        print(f"error: no runs/<variant>/<terrain>/seed*/policy.pt under {a.results}", file=sys.stderr)
+        return 2
+    print(f"Falls under training commands and pushes (`python scripts/robustness_table.py {a.results} --terrains "
+          f"{a.terrains} --robots {a.robots} --seconds {a.seconds:g}`): {a.robots} robots x {a.seconds:g} s per cell, "
+          "a push of up to 1 m/s every 5 s; falls / robot-episodes of 20 s\n")
+    print("| run | " + " | ".join(f"{t} (row)" for t in terrains) + " |")
+    print("|---|" + "---|" * len(terrains))
+    for run in runs:
+        cells = []
+        for t in terrains:
+            r = bench.bench_robustness(run, t, a.robots, a.seconds)
+            cells.append(f"{r['falls']} / {r['robot_episodes']:g} = {r['fall_rate']:.1%} (row {r['level']})")
+        rel = run.parent.relative_to(a.results / "runs")
+        print(f"| {rel} | " + " | ".join(cells) + " |", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
