@@ -79,7 +79,7 @@ class EnvConfig:
     joint_armature: float = 0.0
     """rotor inertia added to every joint, kg m^2."""
     foot_solref: Tuple[float, ...] = (0.01, 2.0)
-    """MuJoCo solref (time constant s, damping ratio) of the feet's contacts."""
+    """MuJoCo solref (time constant s, damping ratio) of the feet's contacts (the contact study, PAPER_NOTES.md)."""
     foot_solimp: Tuple[float, ...] = (0.9, 0.95, 0.001, 0.5, 2.0)
     """MuJoCo solimp of the feet's contacts."""
     cone: str = "elliptic"

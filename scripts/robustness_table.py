@@ -1,6 +1,6 @@
 """Falls of every final policy under the training's commands and pushes, on flat and on rough at a middle row.
 
-    python scripts/robustness_table.py RESULTS [--terrains flat,rough] [--robots 128] [--seconds 20]
+    python scripts/robustness_table.py RESULTS [--terrains flat,rough] [--robots 128] [--seconds 20] [--only ppo/flat]
 
 For each RESULTS/runs/<variant>/<terrain>/seed<k>/policy.pt, `bench.bench_robustness` on each of
 --terrains (rough at its middle row): the robots walk with commands drawn from the run's training
@@ -21,15 +21,18 @@ def main(argv=None) -> int:
     p.add_argument("--terrains", default="flat,rough")
     p.add_argument("--robots", type=int, default=128)
     p.add_argument("--seconds", type=float, default=20.0)
+    p.add_argument("--only", default="", help="only the runs whose <variant>/<terrain>/seed<k> starts with this")
     a = p.parse_args(argv)
     terrains = [t.strip() for t in a.terrains.split(",") if t.strip()]
-    runs = sorted(q for v in VARIANTS for q in (a.results / "runs" / v).glob("*/seed*/policy.pt"))
+    runs = sorted(q for v in VARIANTS for q in (a.results / "runs" / v).glob("*/seed*/policy.pt")
+                  if str(q.parent.relative_to(a.results / "runs")).startswith(a.only))
     if not runs:
         print(f"error: no runs/<variant>/<terrain>/seed*/policy.pt under {a.results}", file=sys.stderr)
         return 2
+    only = f" --only {a.only}" if a.only else ""
     print(f"Falls under training commands and pushes (`python scripts/robustness_table.py {a.results} --terrains "
-          f"{a.terrains} --robots {a.robots} --seconds {a.seconds:g}`): {a.robots} robots x {a.seconds:g} s per cell, "
-          "a push of up to 1 m/s every 5 s; falls / robot-episodes of 20 s\n")
+          f"{a.terrains} --robots {a.robots} --seconds {a.seconds:g}{only}`): {a.robots} robots x {a.seconds:g} s "
+          "per cell, a push of up to 1 m/s every 5 s; falls / robot-episodes of 20 s\n")
     print("| run | " + " | ".join(f"{t} (row)" for t in terrains) + " |")
     print("|---|" + "---|" * len(terrains))
     for run in runs:
