@@ -53,7 +53,7 @@ What the paper leaves open and what we chose
 
 References
 ----------
-Gong et al., ECIM paper, Secs. 4.2-4.4 (/work/shared/paper/ecim_paper.tex);
+Gong et al., ECIM paper, Secs. 4.2-4.4 (arXiv 2512.06486);
 Efron & Tibshirani, "An Introduction to the Bootstrap", 1993.
 """
 from __future__ import annotations

@@ -28,7 +28,7 @@ What the paper leaves open and what we chose
 
 References
 ----------
-Gong et al., ECIM paper (/work/shared/paper/ecim_paper.tex), Sec. 4.
+Gong et al., ECIM paper (arXiv 2512.06486), Sec. 4.
 Run: python -m ecim_ref audit --out docs/paper_audit.md
 """
 from __future__ import annotations

@@ -21,11 +21,11 @@ What the paper leaves open and what we chose
   in TABLE8_BOLD; the groups of Table 2's footnote (config.TERRAIN_GROUPS)
   as column indices in GROUPS.
 * tests/test_paper_audit.py checks every cell against the .tex
-  (/work/shared/paper/ecim_paper.tex), so a transcription error fails a test.
+  (arXiv 2512.06486), so a transcription error fails a test.
 
 References
 ----------
-Gong et al., ECIM paper, Tables 1-9 (/work/shared/paper/ecim_paper.tex).
+Gong et al., ECIM paper, Tables 1-9 (arXiv 2512.06486).
 """
 from __future__ import annotations
 

@@ -33,7 +33,7 @@ paired by seed), the statistics from `stats.py`, the verdicts from
 
 References
 ----------
-Gong et al., ECIM paper, Sec. 4 (/work/shared/paper/ecim_paper.tex); Efron &
+Gong et al., ECIM paper, Sec. 4 (arXiv 2512.06486); Efron &
 Tibshirani, "An Introduction to the Bootstrap", 1993 (bootstrap standard
 error and the standard interval).
 """

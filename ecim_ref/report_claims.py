@@ -32,7 +32,7 @@ What the paper leaves open and what we chose
 References
 ----------
 Gong et al., ECIM paper, Secs. 4.3-4.4 and Tables 2, 8, 9
-(/work/shared/paper/ecim_paper.tex).
+(arXiv 2512.06486).
 """
 from __future__ import annotations
 

@@ -35,7 +35,7 @@ What the paper leaves open and what we chose
 References
 ----------
 Gong et al., ECIM paper, Sec. 4.3 and Figs. 5-9
-(/work/shared/paper/ecim_paper.tex); Matplotlib, "Figure" and "savefig"
+(arXiv 2512.06486); Matplotlib, "Figure" and "savefig"
 API reference.
 """
 from __future__ import annotations

@@ -35,7 +35,7 @@ What the paper leaves open and what we chose
 
 References
 ----------
-Gong et al., ECIM paper, Sec. 4.1 (/work/shared/paper/ecim_paper.tex);
+Gong et al., ECIM paper, Sec. 4.1 (arXiv 2512.06486);
 Python `csv` module documentation (DictReader).
 """
 from __future__ import annotations

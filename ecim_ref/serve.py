@@ -45,7 +45,7 @@ What it does, and the choices
 
 References
 ----------
-Gong et al., ECIM paper, Sec. 4.1-4.2 (/work/shared/paper/ecim_paper.tex).
+Gong et al., ECIM paper, Sec. 4.1-4.2 (arXiv 2512.06486).
 """
 from __future__ import annotations
 

@@ -225,6 +225,9 @@ def test_quick_serves_the_evidence_report_fresh_evaluation_and_provenance(fake_e
     assert "* ppo/flat/seed1, first 3 iterations re-run: identical" in text
     assert "* ecim/flat/seed1, first 3 iterations re-run: identical" in text
     assert (out / "report" / "tables" / "provenance.csv").read_text().count(",True,0.0,") == 2
+    assert "### Gait of the committed final policies" in text  # every served policy's gait, or why it has none
+    gait = (out / "report" / "tables" / "gait.csv").read_text().splitlines()
+    assert len(gait) == 3 and all(line.startswith(("run,", "ppo/flat/seed1,", "ecim/flat/seed1,")) for line in gait)
 
 
 @pytest.mark.mujoco
