@@ -84,22 +84,17 @@ def _scan_grid() -> tuple[list[float], list[float]]:
     return [round(float(x), 6) for x in SCAN_X], [round(float(y), 6) for y in SCAN_Y]
 
 
-def _pd_gains(env: dict) -> dict:
-    """kp, kd and torque limit of the 12 joints' PD law as the run's config sets it: the lagged PD
-    (actuator.py, with its lag) or the model's position actuators (a config without the plant
-    settings ran on those, config.PRE_PLANT)."""
+def _pd_gains(e) -> dict:
+    """kp, kd and torque limit of the 12 joints' PD law as the run's EnvConfig `e` sets it: the lagged PD
+    (actuator.py, with its lag) or the model's position actuators."""
     import mujoco
-    from .config import PRE_PLANT, EnvConfig
     from .env import MODEL_PATH
     m = mujoco.MjModel.from_xml_path(str(MODEL_PATH))
     out = dict(torque_limit=[float(m.actuator_forcerange[i, 1]) for i in range(m.nu)],
                actuators=[m.actuator(i).name for i in range(m.nu)])
-    e = {**(PRE_PLANT if "actuator" not in env else {}), **env}
-    if e.get("actuator", EnvConfig().actuator) == "lagged_pd":
-        d = EnvConfig()
-        kp, kd = float(e.get("actuator_kp", d.actuator_kp)), float(e.get("actuator_kd", d.actuator_kd))
-        return dict(out, model="lagged_pd", kp=[kp] * m.nu, kd=[kd] * m.nu,
-                    lag_s=float(e.get("actuator_lag_s", d.actuator_lag_s)),
+    if e.actuator == "lagged_pd":
+        return dict(out, model="lagged_pd", kp=[e.actuator_kp] * m.nu, kd=[e.actuator_kd] * m.nu,
+                    lag_s=e.actuator_lag_s,
                     law="before every physics step h: tau_cmd = kp (target - q) - kd qdot; "
                         "tau += (1 - exp(-h / lag_s)) (tau_cmd - tau); tau = clip(tau, -limit, limit)")
     return dict(out, model="pd", kp=[float(m.actuator_gainprm[i, 0]) for i in range(m.nu)],
@@ -113,10 +108,9 @@ def policy_spec(cfg: dict, checkpoint=None, fmt: str | None = None) -> dict:
     xs, ys = _scan_grid()
     layout = observation_layout()
     num_obs = sum(p["size"] for p in layout)
-    from .config import PRE_PLANT
-    plant = PRE_PLANT if "actuator" not in env else {}  # a config written before the plant settings
-    sim_dt = float(env.get("sim_dt", plant.get("sim_dt", E.EnvConfig().sim_dt)))
-    decimation = int(env.get("decimation", plant.get("decimation", E.EnvConfig().decimation)))
+    from .settings import from_dict
+    e = from_dict({"env": env}).env  # a config written before the plant settings gets config.PRE_PLANT's
+    sim_dt, decimation = e.sim_dt, e.decimation
     return {
         "format": fmt,
         "checkpoint": None if checkpoint is None else str(checkpoint),
@@ -128,13 +122,13 @@ def policy_spec(cfg: dict, checkpoint=None, fmt: str | None = None) -> dict:
         "height_scan": {"x": xs, "y": ys, "order": "x-major: index = ix * len(y) + iy",
                         "frame": "grid turned with the base yaw only, centred on the base",
                         "offset_m": 0.5, "clip": [-1.0, 1.0]},
-        "action": {"scale": float(env.get("action_scale", 0.5)), "clip": float(env.get("clip_actions", 100.0)),
+        "action": {"scale": e.action_scale, "clip": e.clip_actions,
                    "joint_target": "default_joint_angles + scale * clip(a, -clip, clip)"},
         "joints": list(E.JOINTS),
         "default_joint_angles": [float(x) for x in E.DEFAULT_JOINT_ANGLES],
-        "pd": _pd_gains(env),
+        "pd": _pd_gains(e),
         "timing": {"policy_dt_s": sim_dt * decimation, "sim_dt_s": sim_dt, "decimation": decimation},
-        "command_ranges": env.get("command_ranges"),
+        "command_ranges": [list(r) for r in e.command_ranges],
     }
 
 

@@ -206,11 +206,12 @@ def gait_rows(plan, echo=print) -> tuple[list[dict], dict]:
             rows.append(dict(row, note=str(e)))
             echo(f"gait {r.name}: {e}")
             continue
-        rows.append(dict(row, **gait.summary(g), note=""))
+        summary = gait.summary(g)
+        rows.append(dict(row, **summary, note=""))
         name = f"contacts_{c.variant}_{c.terrain}.png"
         if name not in diagrams:
             diagrams[name] = gait.contact_diagram(C, g["physics_dt"], f"{r.name}, 1 m/s, 2 s")
-        echo(f"gait {r.name}: " + ", ".join(f"{k} {v:.3g}" for k, v in gait.summary(g).items()))
+        echo(f"gait {r.name}: " + ", ".join(f"{k} {v:.3g}" for k, v in summary.items()))
     return rows, diagrams
 
 
