@@ -10,6 +10,10 @@ faster than that):
   when its touch sensor reads more than 1 N, the task's own test);
   `short_gap_share`: the share of those onsets that follow a gap of at most
   `BOUNCE_GAP_S` (20 ms) in the air: a foot that bounces or taps;
+  `lift_contacts_per_s` and `lift_short_gap_share`: the same for contact by
+  geometry (the foot's lowest point within `LIFT_M`, 1 mm, of the ground): a
+  soft contact's force can drop under 1 N while the foot stays in the ground,
+  which the touch sensor counts as a gap and geometry does not;
 * a stance is a run of contact in which gaps of at most 20 ms are bridged (a
   bouncing, dragged foot is one stance); `slip_per_stance_m`: per foot, the
   median over its stances of the horizontal distance slid by the foot's
@@ -57,6 +61,8 @@ STOP_MARGIN = 0.01
 """rad: a joint this close to an end of its range (or beyond it) is at its stop."""
 CONTACT_N = 1.0
 """N: a foot touch sensor above this is a contact (the task's threshold)."""
+LIFT_M = 0.001
+"""m: a foot whose lowest point is more than this above the ground has left it (geometric contact)."""
 
 
 def _command(text: str) -> tuple:
@@ -159,15 +165,20 @@ def _runs(x: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1)))
 
 
+def _short_gaps(runs: list[tuple[int, int]], short: int) -> int:
+    """How many of `_runs`' runs after the first follow a gap of at most `short` steps."""
+    return sum(s - e <= short for (_, e), (s, _) in zip(runs[:-1], runs[1:]))
+
+
 def foot_figures(c: np.ndarray, v: np.ndarray, depth: np.ndarray, h: float) -> dict:
     """One foot's contact figures from its contacts c [T] (bool), lowest-point horizontal velocity
     v [T, 2] and depth [T], at physics step h (see the module docstring)."""
     T = c.shape[0]
     runs = _runs(c)
     onsets = [s for s, _ in runs]
-    gaps = [s - e for (_, e), (s, _) in zip(runs[:-1], runs[1:])]  # steps in the air before runs 1..
     short = int(round(BOUNCE_GAP_S / h))
-    n_short = sum(g <= short for g in gaps)
+    n_short = _short_gaps(runs, short)
+    lift = _runs(depth > -LIFT_M)
     stances = []  # bridge gaps of at most BOUNCE_GAP_S
     for s, e in runs:
         if stances and s - stances[-1][1] <= short:
@@ -181,6 +192,8 @@ def foot_figures(c: np.ndarray, v: np.ndarray, depth: np.ndarray, h: float) -> d
     med = lambda x: float(np.median(x)) if len(x) else float("nan")  # noqa: E731
     return dict(slips=slip, landings=landing, contacts_per_s=len(onsets) / (T * h),
                 short_gap_share=float(n_short / len(onsets)) if onsets else 0.0,
+                lift_contacts_per_s=len(lift) / (T * h),
+                lift_short_gap_share=float(_short_gaps(lift, short) / len(lift)) if lift else 0.0,
                 stances=len(stances), slip_per_stance_m=med(slip), landing_slip_m=med(landing),
                 touchdown_speed_mps=med([speed[s] for s, _ in stances]), duty=float(c.mean()),
                 penetration_m=float(np.percentile(depth[c], 95)) if c.any() else float("nan"))
@@ -208,6 +221,7 @@ def figures(C: np.ndarray, kin: dict, h: float, commands) -> list[dict]:
         out.append(dict(command=list(commands[i]), seconds=C.shape[0] * h, physics_dt=h,
                         slip_per_stance_median_m=pooled("slips"), landing_slip_median_m=pooled("landings"),
                         contacts_per_s=per("contacts_per_s"), short_gap_share=per("short_gap_share"),
+                        lift_contacts_per_s=per("lift_contacts_per_s"), lift_short_gap_share=per("lift_short_gap_share"),
                         slip_per_stance_m=per("slip_per_stance_m"), landing_slip_m=per("landing_slip_m"),
                         touchdown_speed_mps=per("touchdown_speed_mps"), penetration_m=per("penetration_m"),
                         duty=per("duty"), stances=per("stances"),
@@ -258,13 +272,15 @@ def text(rows: list[dict]) -> str:
         lines += [f"command {tuple(r['command'])}: base height {r['base_height_m']:.3f} m, roll {r['roll_deg']:+.1f} deg, "
                   f"most time at a joint stop {stop:.0%}, diagonal pairing LF-RH {dp['LF-RH']:+.2f}, RF-LH "
                   f"{dp['RF-LH']:+.2f} (physics step {r['physics_dt'] * 1000:g} ms, {r['seconds']:g} s)", "",
-                  "| foot | x [m] | y [m] | HAA [rad] | duty | contacts/s | after gaps <= 20 ms | slip per stance [m] "
-                  "| slip in first 60 ms [m] | touch-down speed [m/s] | penetration p95 [mm] |",
-                  "|---|---|---|---|---|---|---|---|---|---|---|"]
+                  "| foot | x [m] | y [m] | HAA [rad] | duty | contacts/s | after gaps <= 20 ms | 1 mm up: contacts/s "
+                  "| after gaps <= 20 ms | slip per stance [m] | slip in first 60 ms [m] | touch-down speed [m/s] "
+                  "| penetration p95 [mm] |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for leg in LEGS:
             f = r["feet"][leg]
             lines.append(f"| {leg} | {f['x']:+.3f} | {f['y']:+.3f} | {f['haa']:+.3f} | {r['duty'][leg]:.2f} | "
                          f"{r['contacts_per_s'][leg]:.1f} | {r['short_gap_share'][leg]:.0%} | "
+                         f"{r['lift_contacts_per_s'][leg]:.1f} | {r['lift_short_gap_share'][leg]:.0%} | "
                          f"{r['slip_per_stance_m'][leg]:.3f} | {r['landing_slip_m'][leg]:.3f} | "
                          f"{r['touchdown_speed_mps'][leg]:.2f} | {1000 * r['penetration_m'][leg]:.1f} |")
         lines.append("")
@@ -275,6 +291,7 @@ SUMMARY = (("base_height_m", "base height [m]", "{:.3f}"), ("roll_deg", "mean ro
            ("stop_time", "most time at a stop", "{:.0%}"), ("slip_per_stance_m", "median slip per stance [m]", "{:.3f}"),
            ("landing_slip_m", "median slip in first 60 ms [m]", "{:.3f}"),
            ("contacts_per_s", "most contacts/s", "{:.1f}"), ("short_gap_share", "most after gaps <= 20 ms", "{:.0%}"),
+           ("lift_short_gap_share", "most after gaps <= 20 ms, 1 mm up", "{:.0%}"),
            ("penetration_m", "deepest p95 [mm]", "{:.1f}"), ("duty", "mean duty", "{:.2f}"),
            ("LF-RH", "LF-RH", "{:+.2f}"), ("RF-LH", "RF-LH", "{:+.2f}"))
 """The columns of the gait table (`summary`'s keys, their labels and formats)."""
@@ -286,6 +303,7 @@ def summary(r: dict) -> dict:
     return dict(base_height_m=r["base_height_m"], roll_deg=r["roll_deg"], stop_time=max(r["stop_time"].values()),
                 slip_per_stance_m=r["slip_per_stance_median_m"], landing_slip_m=r["landing_slip_median_m"],
                 contacts_per_s=max(r["contacts_per_s"].values()), short_gap_share=max(r["short_gap_share"].values()),
+                lift_short_gap_share=max(r["lift_short_gap_share"].values()),
                 penetration_m=1000 * max(r["penetration_m"].values()), duty=float(np.mean(list(r["duty"].values()))),
                 **r["diagonal_pairing"])
 

@@ -23,10 +23,13 @@ def test_a_foot_with_a_bounce_and_a_slide():
     v[0:8, 0] = v[80:88, 0] = 0.5
     v[~c] = 3.0  # a swinging foot is fast: never counted as slip
     depth = np.where(c, 0.004, -0.05)
+    depth[90:92] = -0.0005  # in the bounce the force is gone but the foot stays within 1 mm of the ground
     f = gait.foot_figures(c, v, depth, H)
     assert f["contacts_per_s"] == pytest.approx(3 / (160 * H))  # onsets at 0, 80, 92
     assert f["short_gap_share"] == pytest.approx(1 / 3)  # the onset at 92 follows 2 steps in the air
     assert f["stances"] == 2
+    # by geometry the foot never left the ground in the 10 ms bounce: 2 contacts, no short gap
+    assert f["lift_contacts_per_s"] == pytest.approx(2 / (160 * H)) and f["lift_short_gap_share"] == 0.0
     assert f["slip_per_stance_m"] == pytest.approx(8 * 0.5 * H)  # 2 cm in each stance
     assert f["landing_slip_m"] == pytest.approx(8 * 0.5 * H)  # all of it in the first 60 ms
     assert f["touchdown_speed_mps"] == pytest.approx(0.5)
@@ -80,3 +83,63 @@ def test_robustness_counts_falls_per_robot_episode_under_pushes():
     r = bench.bench_robustness(OLD_POLICY, "flat", robots=8, seconds=2.0, push_interval_s=0.5, nthread=1)
     assert r["robot_episodes"] == pytest.approx(8 * 2.0 / 20.0) and r["max_push_vel_xy"] == 1.0
     assert 0 <= r["falls"] <= 8 and r["fall_rate"] == pytest.approx(r["falls"] / r["robot_episodes"])
+    assert len(r["fall_commands"]) == r["falls"] and all(len(c) == 3 for c in r["fall_commands"])
+
+
+@pytest.mark.mujoco
+def test_robustness_without_pushes_repeats_from_its_seed():
+    """No pushes: the commands alone, reported as such; the same seed gives the same falls and commands."""
+    from ecim_ref import bench
+    a, b = (bench.bench_robustness(OLD_POLICY, "flat", robots=16, seconds=3.0, push_interval_s=None, nthread=1)
+            for _ in range(2))
+    assert a["max_push_vel_xy"] == 0.0 and a["push_interval_s"] is None
+    assert a["falls"] == b["falls"] and a["fall_commands"] == b["fall_commands"]
+
+
+def _bounce_study():
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("bounce_study", ROOT / "scripts" / "bounce_study.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_a_force_flicker_is_a_short_gap_the_task_cannot_see_and_no_lift():
+    """At h = 2.5 ms and 8 physics steps per policy step: a stance of 64 steps whose force drops to 0 for
+    3 steps (7.5 ms) at step 20 while the foot stays 0.2 mm in the ground, then 64 steps 5 cm up, then a
+    stance of 32 steps. The touch sensor sees 3 contacts, one after a short gap that the task's 50 Hz
+    filtered contact never sees (it reads steps 7, 15, 23, ...: step 23 is in contact); by geometry the
+    foot made 2 contacts and no short gap."""
+    h, dec = 0.0025, 8
+    f = np.zeros(160)
+    f[0:64] = 100.0
+    f[20:23] = 0.0
+    f[128:160] = 100.0
+    depth = np.where(np.arange(160) < 64, 0.0002, -0.05)
+    depth[128:] = 0.001
+    v = np.zeros((160, 2))
+    r = _bounce_study().foot_view(f, v, depth, h, dec)
+    assert r["contacts_per_s"] == pytest.approx(3 / (160 * h))
+    assert r["short_gap_share"] == pytest.approx(1 / 3)
+    assert r["task_touchdowns_per_s"] == pytest.approx(2 / (160 * h))
+    assert r["short_gaps_seen_by_task"] == 0.0
+    assert r["short_gap_clearance_mm"] == pytest.approx(-0.2)
+    assert r["short_gap_place_in_stance"] == pytest.approx(20 / 64)
+    assert r["geometric_contacts_per_s"] == pytest.approx(2 / (160 * h))
+    assert r["geometric_short_gap_share"] == 0.0
+    assert r["bounce_stance_share"] == pytest.approx(0.5)
+
+
+def test_a_gap_over_two_policy_samples_is_seen_by_the_task():
+    """A 20-step gap (50 ms) at h = 2.5 ms covers policy samples 3 and 4 (steps 31 and 39): the filtered
+    contact is off at sample 4, so the task sees it (it is no short gap, so it is not in the share);
+    a 7-step gap covering sample 1 only (step 15) is bridged by the filter and unseen."""
+    h, dec = 0.0025, 8
+    f = np.full(96, 50.0)
+    f[10:17] = 0.0  # 17.5 ms: a short gap over step 15
+    f[24:44] = 0.0
+    depth = np.where(f > 0, 0.001, -0.01)
+    r = _bounce_study().foot_view(f, np.zeros((96, 2)), depth, h, dec)
+    assert r["short_gap_share"] == pytest.approx(1 / 3)
+    assert r["short_gaps_seen_by_task"] == 0.0
+    assert r["task_touchdowns_per_s"] == pytest.approx(2 / (96 * h))
