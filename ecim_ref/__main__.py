@@ -115,7 +115,8 @@ class Bench:
         b.add_argument("--policy", type=Path, help="robust: the checkpoint.pt or policy.pt to push around")
         b.add_argument("--robots", type=int, default=256, help="robust: robots (default 256)")
         b.add_argument("--seconds", type=float, default=20.0, help="robust: seconds walked (default 20)")
-        b.add_argument("--push-interval", type=float, default=5.0, help="robust: seconds between pushes (default 5)")
+        b.add_argument("--push-interval", type=float, default=5.0,
+                       help="robust: seconds between pushes (default 5; 0: no pushes)")
         b.add_argument("--level", type=int, default=None, help="robust: terrain row (default: the middle one)")
         b.add_argument("--json", type=Path, default=None, help="actuator, robust: also write the figures as JSON")
         b.add_argument("--terrain", default="flat")
@@ -186,13 +187,17 @@ class Bench:
         else:
             if args.policy is None:
                 raise ValueError("bench robust needs --policy")
-            if args.robots < 1 or not (args.seconds > 0) or not (args.push_interval > 0):
-                raise ValueError("--robots, --seconds and --push-interval must be positive")
-            r = bench.bench_robustness(args.policy, args.terrain, args.robots, args.seconds, args.push_interval,
-                                       args.level, nthread=args.nthread)
+            if args.robots < 1 or not (args.seconds > 0) or not (args.push_interval >= 0):
+                raise ValueError("--robots and --seconds must be positive, --push-interval non-negative")
+            r = bench.bench_robustness(args.policy, args.terrain, args.robots, args.seconds,
+                                       args.push_interval or None, args.level, nthread=args.nthread)
+            pushes = (f"a push of up to {r['max_push_vel_xy']:g} m/s every {r['push_interval_s']:g} s"
+                      if r["push_interval_s"] else "no pushes")
             print(f"{r['policy']} on {r['terrain']} row {r['level']}: {r['falls']} falls in {r['robot_episodes']:g} "
-                  f"robot-episodes ({r['fall_rate']:.1%}); {r['robots']} robots x {r['seconds']:g} s, training commands, "
-                  f"a push of up to {r['max_push_vel_xy']:g} m/s every {r['push_interval_s']:g} s")
+                  f"robot-episodes ({r['fall_rate']:.1%}); {r['robots']} robots x {r['seconds']:g} s, training "
+                  f"commands, {pushes}")
+            for c in r["fall_commands"]:
+                print(f"  fell walking vx {c[0]:+.2f} m/s, vy {c[1]:+.2f} m/s, yaw rate {c[2]:+.2f} rad/s")
         if args.json:
             from .files import atomic_write_text
             atomic_write_text(args.json, json.dumps(r, indent=2) + "\n")

@@ -199,26 +199,32 @@ def bench_actuator(cfg: C.EnvConfig | None = None) -> dict:
                 lag=lag_shares(cfg), step_response=steps)
 
 
-def bench_robustness(policy, terrain: str, robots: int = 256, seconds: float = 20.0, push_interval_s: float = 5.0,
-                     level: int | None = None, seed: int = 0, nthread: int = 2) -> dict:
+def bench_robustness(policy, terrain: str, robots: int = 256, seconds: float = 20.0,
+                     push_interval_s: float | None = 5.0, level: int | None = None, seed: int = 0,
+                     nthread: int = 2) -> dict:
     """Falls of a policy under the training's commands and pushes: `robots` robots walk `seconds` with
     commands drawn from the run's training ranges (resampled as in training, the slow ones zeroed by
     min_command_norm included) and a push of the training's size (base xy velocity set to U(+-max_push_vel_xy))
-    every `push_interval_s`, on `terrain` at row `level` (default: the middle row), no observation noise;
-    a fall is an episode ended by base contact. Returns the falls per robot-episode of the run's length."""
+    every `push_interval_s` (None: no pushes, the commands alone), on `terrain` at row `level` (default: the
+    middle row), no observation noise; a fall is an episode ended by base contact. Returns the falls per
+    robot-episode of the run's length, and the command (vx, vy, yaw rate) each fallen robot walked."""
     from .evaluate import load_policy
     from .video import env_config_of
     ac, saved = load_policy(policy)
-    cfg = dataclasses.replace(env_config_of(saved), push_robots=True, push_interval_s=push_interval_s)
+    pushes = push_interval_s is not None
+    cfg = dataclasses.replace(env_config_of(saved), push_robots=pushes,
+                              **({"push_interval_s": push_interval_s} if pushes else {}))
     env = AnymalEnv(terrain, robots, seed=seed, nthread=nthread, cfg=cfg)
     env.set_levels(cfg.num_rows // 2 if level is None else level)
     obs = env.reset()
-    falls = 0
+    fell = []
     with torch.no_grad():
         for _ in range(int(round(seconds / env.dt))):
+            walked = env.commands[:, :3].clone()  # a fall resets (and resamples) the robot's command
             obs, _, dones, info = env.step(ac.act_inference(obs))
-            falls += int((dones.bool() & ~info["time_outs"].bool()).sum())
-    episodes = robots * seconds / cfg.episode_length_s
+            down = dones.bool() & ~info["time_outs"].bool()
+            fell += [[round(float(x), 3) for x in walked[i]] for i in torch.nonzero(down).flatten().tolist()]
+    falls, episodes = len(fell), robots * seconds / cfg.episode_length_s
     return dict(policy=str(policy), terrain=terrain, level=int(env.levels[0]), robots=robots, seconds=seconds,
-                push_interval_s=push_interval_s, max_push_vel_xy=cfg.max_push_vel_xy, falls=falls,
-                robot_episodes=episodes, fall_rate=falls / episodes)
+                push_interval_s=push_interval_s, max_push_vel_xy=cfg.max_push_vel_xy if pushes else 0.0,
+                falls=falls, robot_episodes=episodes, fall_rate=falls / episodes, fall_commands=fell)

@@ -2,10 +2,13 @@
 
     python scripts/robustness_table.py RESULTS [--terrains flat,rough] [--robots 128] [--seconds 20] [--only ppo/flat]
 
-For each RESULTS/runs/<variant>/<terrain>/seed<k>/policy.pt, `bench.bench_robustness` on each of
---terrains (rough at its middle row): the robots walk with commands drawn from the run's training
-ranges (resampled as in training, the slow ones included) and a push of the training's size every
-5 s; a fall is an episode ended by base contact. Prints a Markdown table of falls per robot-episode.
+For each RESULTS/runs/<variant>/<terrain>/seed<k>/policy.pt, `bench.bench_robustness`: first on flat
+with the commands alone (no pushes), then on each of --terrains (rough at its middle row) with a push
+of the training's size every 5 s; the robots walk with commands drawn from the run's training ranges
+(resampled as in training, the slow ones included); a fall is an episode ended by base contact. Prints
+a Markdown table of falls per robot-episode and, over a run's falls on flat (with and without pushes),
+the commands they walked: how many at a speed |(vx, vy)| of at least 0.8 m/s, and how many backwards
+(vx < 0); of commands drawn uniformly from +-1 m/s, about half are either.
 """
 import argparse
 import sys
@@ -33,13 +36,17 @@ def main(argv=None) -> int:
     print(f"Falls under training commands and pushes (`python scripts/robustness_table.py {a.results} --terrains "
           f"{a.terrains} --robots {a.robots} --seconds {a.seconds:g}{only}`): {a.robots} robots x {a.seconds:g} s "
           "per cell, a push of up to 1 m/s every 5 s; falls / robot-episodes of 20 s\n")
-    print("| run | " + " | ".join(f"{t} (row)" for t in terrains) + " |")
-    print("|---|" + "---|" * len(terrains))
+    print("| run | flat, no pushes (row) | " + " | ".join(f"{t} (row)" for t in terrains)
+          + " | flat falls at >= 0.8 m/s | flat falls walking backwards |")
+    print("|---|---|" + "---|" * len(terrains) + "---|---|")
     for run in runs:
-        cells = []
-        for t in terrains:
-            r = bench.bench_robustness(run, t, a.robots, a.seconds)
+        cells, fell = [], []
+        for t, push in [("flat", None)] + [(t, 5.0) for t in terrains]:
+            r = bench.bench_robustness(run, t, a.robots, a.seconds, push_interval_s=push)
             cells.append(f"{r['falls']} / {r['robot_episodes']:g} = {r['fall_rate']:.1%} (row {r['level']})")
+            fell += r["fall_commands"] if t == "flat" else []
+        fast = sum((vx * vx + vy * vy) ** 0.5 >= 0.8 for vx, vy, _ in fell)
+        cells += [f"{fast} of {len(fell)}", f"{sum(vx < 0 for vx, _, _ in fell)} of {len(fell)}"]
         rel = run.parent.relative_to(a.results / "runs")
         print(f"| {rel} | " + " | ".join(cells) + " |", flush=True)
     return 0
