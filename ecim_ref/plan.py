@@ -12,7 +12,7 @@ What the paper leaves open and what we chose
 * The plans (PLANS), one per budget, each defined once here: per terrain the
   variants it trains, the seeds 1..N, the thread counts and the `--set`
   settings of every run. `--standard` (the default) is the evidence set
-  (EVIDENCE, issue 11): flat ground with all five variants, rough (the
+  (EVIDENCE): flat ground with all five variants, rough (the
   medium terrain) and stairs_up (the complex one, optional: "if the time
   allows") with PPO and ECIM, seeds 1, 2, 3, at the standard budget (flat
   ground stopped at 500 iterations, EVIDENCE's reason), with the 128-64-32
@@ -82,7 +82,7 @@ class Plan:
 EVIDENCE = Plan(runs={"flat": C.VARIANTS, "rough": ("ppo", "ecim"), "stairs_up": ("ppo", "ecim")}, seeds=3,
                 overrides=("ppo.actor_hidden=128,64,32", "ppo.critic_hidden=128,64,32"), optional=("stairs_up",),
                 terrain_overrides={"flat": ("iterations=500", *C.LEGGED_GYM_FLAT)})
-"""The evidence set (issue 11), trained by `--standard` and served from evidence/ by `--quick`.
+"""The evidence set, trained by `--standard` and served from evidence/ by `--quick`.
 Flat ground stops at 500 iterations: PPO's evaluation reward there had reached 97 % of its
 1000-iteration value (evidence/README.md), and the set then fits the machine's 16 hours."""
 EVIDENCE_DIR = Path(__file__).resolve().parents[1] / "evidence"

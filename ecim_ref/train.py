@@ -242,7 +242,7 @@ class Trainer:
         """OUT/config.json: the configuration, the resolved budget and the code version. A run
         resumed from a checkpoint keeps the commit it started at under `code` and appends
         {iteration, commit, dirty} of this resume to `resumed`, so a run trained over several
-        commits (sessions) says so."""
+        commits (resumed processes) says so."""
         self.out.mkdir(parents=True, exist_ok=True)
         d = C.to_dict(self.cfg)
         d["resolved_budget"] = C.to_dict(self.budget)

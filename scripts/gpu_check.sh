@@ -1,59 +1,27 @@
 #!/usr/bin/env bash
-# The GPU check of issue 13, prepared for a session that has a GPU machine (at most 8 minutes there):
-# env steps/s of the MuJoCo Warp engine at 1024, 4096 and 8192 robots on flat and rough (kernels
-# compiled once per terrain, then timed), the CPU engine beside it for reference, then PPO on flat
-# ground at 4096 robots for the minutes that remain, its learning curve written under $OUT.
+# The GPU check: env steps/s of the MuJoCo Warp engine at 1024, 4096 and 8192 robots on flat and
+# rough (kernels compiled once per terrain, then timed), the CPU engine beside it for reference,
+# then PPO on flat ground at 4096 robots for the minutes that remain (8 minutes in all by default),
+# its learning curve written under $OUT.
 #
-#   bash scripts/gpu_check.sh --prepare     here (pip reaches PyPI): the wheels the GPU machine lacks
-#                                           (mujoco, mujoco-core, mujoco-warp, warp-lang for CPython 3.12),
-#                                           as a tar cut into parts of 48 MiB under .whl/ (git-ignored)
-#   bash scripts/gpu_check.sh               there: reassembles .whl/part-*, installs them into /tmp/site,
-#                                           runs the check; every figure is printed and written to $OUT
+#   pip install -e '.[gpu]'    # mujoco-warp and warp-lang
+#   bash scripts/gpu_check.sh  # every figure is printed and written to $OUT (default results/gpu_check)
 #
-# The machine reaches no registry and a call carries at most 64 MiB, and warp-lang alone is a 149 MB
-# wheel, so the parts travel in successive calls to one warm machine (it keeps ignored files between
-# calls; it goes back after about 30 s idle, so make the calls back to back):
-#   run(command="true", carry=[".whl/part-00"]); run(command="true", carry=[".whl/part-01"]); ...
-#   run(command="bash scripts/gpu_check.sh", carry=[".whl/part-03"], timeout_s=540)
-# (--prepare prints the calls for the parts it made). Settings for a dry run elsewhere (e.g. on Warp's
-# CPU device): GPU_CHECK_DEVICE=cpu GPU_CHECK_SIZES=2,4 GPU_CHECK_TRAIN_ENVS=4 GPU_CHECK_BUDGET=smoke
+# Settings: GPU_CHECK_SECONDS (total budget, default 470), GPU_CHECK_SIZES, GPU_CHECK_TRAIN_ENVS,
+# GPU_CHECK_BUDGET, GPU_CHECK_TRAIN_RESERVE, ECIM_PY (the Python to use). A dry run on Warp's CPU
+# device: GPU_CHECK_DEVICE=cpu GPU_CHECK_SIZES=2,4 GPU_CHECK_TRAIN_ENVS=4 GPU_CHECK_BUDGET=smoke
 # GPU_CHECK_SECONDS=100 GPU_CHECK_TRAIN_RESERVE=30 ECIM_PY=.venv/bin/python OUT=/tmp/gpu_check bash scripts/gpu_check.sh
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 
-if [ "${1:-}" = "--prepare" ]; then
-    PY="${ECIM_PY:-$ROOT/.venv/bin/python}"
-    mkdir -p .git/info .whl/dl
-    grep -qx '/.whl/' .git/info/exclude 2>/dev/null || echo '/.whl/' >> .git/info/exclude
-    "$PY" -m pip download -q --no-deps --only-binary=:all: --python-version 3.12 --implementation cp \
-        --platform manylinux_2_28_x86_64 --platform manylinux_2_27_x86_64 --platform manylinux_2_17_x86_64 \
-        --platform manylinux2014_x86_64 -d .whl/dl \
-        mujoco==4.0.1 mujoco-core==4.0.1 mujoco-warp==4.0.0 warp-lang==1.19.0
-    rm -f .whl/part-*
-    tar -C .whl/dl -cf - . | split -b 48M -d - .whl/part-
-    ls -l .whl/part-*
-    parts=(.whl/part-*)
-    echo "device calls, back to back:"
-    for ((i = 0; i < ${#parts[@]} - 1; i++)); do echo "  run(command=\"true\", carry=[\"${parts[$i]}\"])"; done
-    echo "  run(command=\"bash scripts/gpu_check.sh\", carry=[\"${parts[-1]}\"], timeout_s=540)"
-    exit 0
-fi
-
 START=$(date +%s)
 export PYTHONUNBUFFERED=1
 OUT="${OUT:-$ROOT/results/gpu_check}"
 mkdir -p "$OUT"
-if compgen -G ".whl/part-*" >/dev/null; then
-    rm -rf /tmp/ecim_wheels && mkdir -p /tmp/ecim_wheels
-    cat .whl/part-* | tar -C /tmp/ecim_wheels -xf -
-    python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade --target /tmp/site \
-        /tmp/ecim_wheels/*.whl
-    export PYTHONPATH="/tmp/site:$ROOT${PYTHONPATH:+:$PYTHONPATH}"
-fi
 PY="${ECIM_PY:-python3}"
 command -v nvidia-smi >/dev/null && nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader
-# the whole check ends within 8 minutes of START (the install included)
+# the whole check ends within GPU_CHECK_SECONDS of START
 export GPU_CHECK_DEADLINE=$((START + ${GPU_CHECK_SECONDS:-470}))
 "$PY" - "$OUT" <<'EOF' 2>&1 | tee "$OUT/gpu_check.log"
 import csv, os, sys, time

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The staged grid search of issue 11 (Sec. 3.4) on flat ground at the `sweep` budget, seed 1,
+# The staged grid search (Sec. 3.4) on flat ground at the `sweep` budget, seed 1,
 # with the evidence set's network; every stage is a resumable `python -m ecim_ref sweep`.
 #   bash scripts/sweep_flat.sh OUT [STAGE ...]     (default: every stage, in order)
 # Stages: aecpom (beta_max around the default, above PPO's 0.01 included), stall (the first

@@ -10,11 +10,9 @@ import pytest
 from ecim_ref import paper_audit as PA
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-_HERE = pathlib.Path(__file__).resolve().parents[1]
-# the paper lies in shared/ beside the checkout (CI copies it there too)
-TEX = next((p for p in (_HERE.parent / "shared" / "paper" / "ecim_paper.tex",
-                        pathlib.Path("/work/shared/paper/ecim_paper.tex")) if p.exists()),
-           _HERE.parent / "shared" / "paper" / "ecim_paper.tex")
+# the paper's source (Gong et al., arXiv 2512.06486) lies in shared/paper/ beside the checkout, or where
+# ECIM_PAPER_TEX names it
+TEX = pathlib.Path(os.environ.get("ECIM_PAPER_TEX", ROOT.parent / "shared" / "paper" / "ecim_paper.tex"))
 NOTES = ROOT / "PAPER_NOTES.md"
 
 
