@@ -25,31 +25,32 @@ from typing import Tuple
 
 @dataclass
 class RewardScales:
-    """legged_gym's reward terms for ANYmal C (rough-terrain task); each scale is
-    multiplied by the policy dt (0.02 s) inside the environment."""
+    """The weights of legged_gym's reward terms for ANYmal C (rough-terrain task), one per function of
+    `task.REWARD_TERMS` (whose docstring says what it computes); each weight is multiplied by the
+    policy dt (0.02 s) inside the environment."""
 
     tracking_lin_vel: float = 1.0
-    """exp(-|v_cmd_xy - v_xy|^2 / sigma): linear velocity tracking."""
+    """weight of `task.tracking_lin_vel`."""
     tracking_ang_vel: float = 0.5
-    """exp(-(w_cmd_z - w_z)^2 / sigma): yaw rate tracking."""
+    """weight of `task.tracking_ang_vel`."""
     lin_vel_z: float = -2.0
-    """v_z^2: vertical base velocity."""
+    """weight of `task.lin_vel_z`."""
     ang_vel_xy: float = -0.05
-    """w_x^2 + w_y^2: roll and pitch rate."""
+    """weight of `task.ang_vel_xy`."""
     orientation: float = 0.0
-    """|g_xy|^2 of the projected gravity (0 in the rough-terrain task)."""
+    """weight of `task.orientation` (0 in the rough-terrain task)."""
     torques: float = -1e-5
-    """sum tau^2 over the 12 joints."""
+    """weight of `task.torques`."""
     dof_acc: float = -2.5e-7
-    """sum ((qdot_t - qdot_{t-1}) / dt)^2."""
+    """weight of `task.dof_acc`."""
     feet_air_time: float = 1.0
-    """sum over feet of (air time - 0.5 s) at touch-down, when |v_cmd_xy| > 0.1."""
+    """weight of `task.feet_air_time`."""
     collision: float = -1.0
-    """number of thigh and shank bodies in contact."""
+    """weight of `task.collision`."""
     action_rate: float = -0.01
-    """sum (a_{t-1} - a_t)^2."""
+    """weight of `task.action_rate`."""
     termination: float = 0.0
-    """1 on a termination that is not a time-out (0 in legged_gym's defaults)."""
+    """weight of `task.termination` (0 in legged_gym's defaults)."""
 
 
 @dataclass
@@ -323,7 +324,7 @@ class TrainConfig:
     variant: str = "ppo"
     """one of VARIANTS."""
     terrain: str = "flat"
-    """terrain name (ecim_ref.terrain.TERRAINS)."""
+    """terrain name (TERRAINS)."""
     seed: int = 1
     """root seed; every random stream derives from it."""
     budget: str = "standard"

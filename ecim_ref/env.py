@@ -53,8 +53,7 @@ from . import terrain as terrain_mod
 from .actuator import LaggedPD
 from .config import EnvConfig
 from .engine import make_engine, resolve_engine
-from .task import (NOISE_SCALES, NUM_ACTIONS, NUM_OBS, NUM_PROPRIO, NUM_SCAN, OBS_SCALES, OBS_SLICES,  # noqa: F401
-                   roll_pitch_yaw, quat_to_mat, wrap_angle)
+from .task import NUM_ACTIONS, NUM_SCAN, roll_pitch_yaw, quat_to_mat, wrap_angle
 
 MODEL_PATH = Path(__file__).resolve().parents[1] / "anymal" / "anymal_c.xml"
 LEGS, JOINTS = plant.LEGS, plant.JOINTS

@@ -32,7 +32,8 @@ import torch
 from . import settings as S
 from . import metrics
 from .config import EVAL_OFF, EnvConfig
-from .env import NUM_ACTIONS, NUM_OBS, AnymalEnv
+from .env import AnymalEnv
+from .task import NUM_ACTIONS, NUM_OBS
 from .ppo import ActorCritic
 from .train import load_checkpoint
 

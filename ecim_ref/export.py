@@ -48,16 +48,8 @@ def mean_policy(ac):
 
 def observation_layout() -> list[dict]:
     """The observation's parts in order: name, start, size, scale (per entry or one for all), noise."""
-    try:
-        from .task import OBS_LAYOUT  # the torch rewrite names the layout once
-        parts = [(n, size, list(scale), noise) for n, size, scale, noise in OBS_LAYOUT]
-    except ImportError:
-        from . import env as E
-        s, z = E.OBS_SCALES, E.NOISE_SCALES
-        parts = [("lin_vel", 3, [s["lin_vel"]], z["lin_vel"]), ("ang_vel", 3, [s["ang_vel"]], z["ang_vel"]),
-                 ("gravity", 3, [1.0], z["gravity"]), ("commands", 3, [s["lin_vel"], s["lin_vel"], s["ang_vel"]], 0.0),
-                 ("dof_pos", 12, [s["dof_pos"]], z["dof_pos"]), ("dof_vel", 12, [s["dof_vel"]], z["dof_vel"]),
-                 ("actions", 12, [1.0], 0.0), ("height_scan", E.NUM_SCAN, [s["height"]], z["height"])]
+    from .task import OBS_LAYOUT  # the layout is named once, in task.py
+    parts = [(n, size, list(scale), noise) for n, size, scale, noise in OBS_LAYOUT]
     meaning = {
         "lin_vel": "base linear velocity in the base frame, m/s",
         "ang_vel": "base angular velocity in the base frame, rad/s",
@@ -77,10 +69,7 @@ def observation_layout() -> list[dict]:
 
 
 def _scan_grid() -> tuple[list[float], list[float]]:
-    try:
-        from .task import SCAN_X, SCAN_Y
-    except ImportError:
-        from .env import SCAN_X, SCAN_Y
+    from .task import SCAN_X, SCAN_Y
     return [round(float(x), 6) for x in SCAN_X], [round(float(y), 6) for y in SCAN_Y]
 
 

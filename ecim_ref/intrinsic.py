@@ -224,9 +224,12 @@ class ICM(_Learned):
         f = self.nets["fwd"](torch.cat([phi_s, a], -1))  # f_psi(phi(s), a) -> phi(s')
         return ((a_hat - a) ** 2).mean(), 0.5 * ((f - phi_next.detach()) ** 2).mean()
 
-    def loss(self, s, a, s_next) -> torch.Tensor:
-        L_inv, L_fwd = self.losses(s, a, s_next)
+    def combined(self, L_inv: torch.Tensor, L_fwd: torch.Tensor) -> torch.Tensor:
+        """The ICM loss from its two parts."""
         return (1 - self.beta) * L_inv + self.beta * L_fwd  # (1 - beta) L_I + beta L_F
+
+    def loss(self, s, a, s_next) -> torch.Tensor:
+        return self.combined(*self.losses(s, a, s_next))
 
     @torch.no_grad()
     def error(self, s, a, s_next) -> torch.Tensor:
@@ -260,7 +263,7 @@ class ICM(_Learned):
         logs = {"icm_inverse": 0.0, "icm_forward": 0.0, "icm_loss": 0.0}
         for idx in (_batches(s.shape[0], num_steps, batch_size, generator, s.device) if len(s) else ()):
             L_inv, L_fwd = self.losses(s[idx], a[idx], s_next[idx])
-            loss = (1 - self.beta) * L_inv + self.beta * L_fwd
+            loss = self.combined(L_inv, L_fwd)
             self._step(loss)
             for k, v in zip(logs, (L_inv, L_fwd, loss)):
                 logs[k] += float(v.detach()) / num_steps

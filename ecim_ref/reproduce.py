@@ -259,8 +259,6 @@ def run(args) -> int:
     return 0 if md is not None else 1
 
 
-main_args = run  # the name of earlier versions
-
 
 class _OneLineParser(argparse.ArgumentParser):
     """argparse whose errors (an unknown option, a bad value) are one line `error: ...`, exit 2."""

@@ -53,7 +53,8 @@ try:
 except ImportError:  # the optional extra is absent: the module still imports, the adapter does not
     VecEnv, TensorDict = object, None
 
-from .env import NUM_ACTIONS, AnymalEnv
+from .env import AnymalEnv
+from .task import NUM_ACTIONS
 
 RSL_HINT = "rsl_rl is not installed: pip install 'ecim_ref[rsl_rl]' (rsl-rl-lib >= 5)"
 

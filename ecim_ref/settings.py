@@ -24,7 +24,7 @@ import types
 import typing
 from pathlib import Path
 
-from .config import BUDGETS, ENGINES, PRE_PLANT, TERRAINS, VARIANTS, ECIMConfig, TrainConfig, variant_config
+from .config import BUDGETS, ENGINES, PRE_PLANT, TERRAINS, VARIANTS, ECIMConfig, RewardScales, TrainConfig, variant_config
 
 
 # ---------------------------------------------------------------------------
@@ -431,6 +431,10 @@ def help_config(base: TrainConfig | None = None) -> str:
 
     def walk(cls, obj, prefix):
         docs = field_docs(cls)
+        if cls is RewardScales:  # what each term computes is written once, in task.py
+            from .task import REWARD_TERMS
+            docs = {k: f"{d} {' '.join(REWARD_TERMS[k].__doc__.split())}" if k in REWARD_TERMS else d
+                    for k, d in docs.items()}
         for f in dataclasses.fields(cls):
             tp = _hints(cls)[f.name]
             group = _group_of(tp)

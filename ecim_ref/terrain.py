@@ -62,7 +62,7 @@ import mujoco
 import numpy as np
 import torch
 
-from .config import TERRAINS  # noqa: F401 (the one definition lives in config.py)
+from .config import TERRAINS
 
 PLATFORM = 3.0            # m, spawn platform side
 STONES_PLATFORM = 4.0     # m, platform side on stepping stones

@@ -35,8 +35,9 @@ from tqdm import tqdm
 
 from . import config as C
 from .ecim import make_objective
-from .files import atomic_write_bytes, atomic_write_text, write_csv  # noqa: F401 (re-exported)
-from .env import AnymalEnv, NUM_ACTIONS, NUM_OBS
+from .files import atomic_write_bytes, atomic_write_text, write_csv
+from .env import AnymalEnv
+from .task import NUM_ACTIONS, NUM_OBS
 from .ppo import ActorCritic, RolloutStorage, explained_variance, ppo_update
 
 CHECKPOINT = "checkpoint.pt"

@@ -32,7 +32,7 @@ import numpy as np
 import torch
 
 from .gl import GL_HINT  # the one line of how to install a GL backend
-from .media import GIF_HINT, VIDEO_HINT, WriterMissing, default_video_suffix, open_writer  # noqa: F401 (re-exported)
+from .media import WriterMissing, default_video_suffix, open_writer
 
 
 DEMO_SCHEDULE = ((0.0, (1.0, 0.0, 0.0)), (4.0, (0.5, 0.0, 1.0)), (8.0, (0.0, 0.0, 0.0)))

@@ -8,7 +8,7 @@ each candidate (`CANDIDATES`: physics step with the decimation that keeps the po
 feet's solref and solimp, the friction cone, noslip iterations, armature; each on top of the contact
 before, on the policy's own robot and actuator), recorded at every physics
 step by `ecim_ref.gait`. Per candidate: the median slip per stance and in the first 60 ms of a stance
-(pooled over the four feet), the largest share of a foot's contacts after gaps <= 20 ms (bounce),
+(pooled over the four feet), the largest share of a foot's contacts after gaps <= 20 ms (bounce; by the touch sensor, and by geometry: the foot within 1 mm of the ground),
 the most contacts per second of any foot, the deepest foot penetration (p95), the sink of a robot
 standing with zero actions between t = 10 s and 19.5 s (feet that creep), and the cost: policy
 steps per second of `bench env` on rough (1024 robots, 2 threads, the candidate on the new plant's
@@ -85,6 +85,7 @@ def study(policy: Path, names, cost: bool = True) -> list[dict]:
         rows.append(dict(candidate=name, settings={k: getattr(cfg, k) for k in CONTACT_KEYS},
                          slip_per_stance_m=g["slip_per_stance_median_m"], landing_slip_m=g["landing_slip_median_m"],
                          short_gap_share=max(g["short_gap_share"].values()),
+                         lift_short_gap_share=max(g["lift_short_gap_share"].values()),
                          contacts_per_s=max(g["contacts_per_s"].values()),
                          penetration_mm=1000 * max(g["penetration_m"].values()),
                          touchdown_speed_mps=float(np.nanmedian(list(g["touchdown_speed_mps"].values()))),
@@ -93,18 +94,18 @@ def study(policy: Path, names, cost: bool = True) -> list[dict]:
     return rows
 
 
-def table(rows: list[dict], policy: Path) -> str:
+def table(rows: list[dict], policy: Path, command: str) -> str:
     base = rows[0]["env_steps_per_s"]
     out = [f"Contact study of `{policy}` at 1 m/s on flat ground, 6 s at every physics step "
-           f"(`python scripts/contact_study.py {policy}`); cost: `bench env` on rough, 1024 robots, 2 threads, standing "
+           f"(`{command}`); cost: `bench env` on rough, 1024 robots, 2 threads, standing "
            "robots, zero actions, on legged_gym's robot and lagged PD with the row's contact settings, the first "
            "row on the whole plant before (robot, PD and contact), relative to that first row.", "",
            "| candidate | median slip per stance [mm] | median slip in first 60 ms [mm] | most contacts after gaps <= 20 ms "
-           "| most contacts/s | deepest penetration p95 [mm] | touch-down speed [m/s] | standing sink 10-19.5 s [mm] "
-           "| policy steps/s on rough | cost per step |", "|---|---|---|---|---|---|---|---|---|---|"]
+           "| the same, 1 mm up | most contacts/s | deepest penetration p95 [mm] | touch-down speed [m/s] | standing sink 10-19.5 s [mm] "
+           "| policy steps/s on rough | cost per step |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         out.append(f"| {r['candidate']} | {1000 * r['slip_per_stance_m']:.1f} | {1000 * r['landing_slip_m']:.1f} | "
-                   f"{r['short_gap_share']:.0%} | {r['contacts_per_s']:.1f} | {r['penetration_mm']:.1f} | "
+                   f"{r['short_gap_share']:.0%} | {r.get('lift_short_gap_share', float('nan')):.0%} | {r['contacts_per_s']:.1f} | {r['penetration_mm']:.1f} | "
                    f"{r['touchdown_speed_mps']:.2f} | {r['sink_mm']:.2f} | " + (
                        f"{r['env_steps_per_s']:.0f} | {base / r['env_steps_per_s']:.2f} |"
                        if np.isfinite(r["env_steps_per_s"]) else "— | — |"))
@@ -129,7 +130,7 @@ def main(argv=None) -> int:
         print(f"error: no policy file {a.policy}", file=sys.stderr)
         return 2
     rows = study(a.policy, names, cost=not a.no_cost)
-    md = table(rows, a.policy)
+    md = table(rows, a.policy, "python scripts/contact_study.py " + " ".join(argv if argv is not None else sys.argv[1:]))
     print(md)
     atomic_write_text(a.out.with_suffix(".md"), md)
     atomic_write_text(a.out.with_suffix(".json"), json.dumps(rows, indent=2) + "\n")

@@ -7,7 +7,7 @@ policy walks one robot at the command in clean conditions on its own plant (1 s 
 measured at every physics step, terrain row --level, seed 0), and a row gives `gait.summary`'s
 figures: base height, mean roll, the most time any joint spends at a stop, the median slip per
 stance and in the first 60 ms (pooled over the feet), the most contacts per second of any foot and
-the largest share of a foot's contacts after gaps <= 20 ms, the deepest penetration (p95), the
+the largest share of a foot's contacts after gaps <= 20 ms (by the touch sensor and, 1 mm up, by geometry), the deepest penetration (p95), the
 mean duty, and the diagonal contact correlations (+1 a clean trot; "—" where a foot never changed
 contact). A policy whose robot falls gets a row saying so. --diagrams DIR also draws each run's
 contacts over 2 s (DIR/<variant>_<terrain>_<seed>.png).

@@ -222,6 +222,10 @@ def test_every_field_has_a_docstring_and_help_config_lists_it_with_its_default()
         assert f"  {name} = " in text, name
     assert "  ecim.beta_max = 0.005  (number)" in text and "  env.push_robots = true  (true/false)" in text
     assert S.field_docs(C.PPOConfig)["learning_rate"] in text
+    # a reward weight's help says what its term computes, from the term's one docstring in task.py
+    from ecim_ref.task import REWARD_TERMS
+    for name, term in REWARD_TERMS.items():
+        assert " ".join(term.__doc__.split()) in text, name
 
 
 def test_cli_shorthands_take_their_defaults_from_the_dataclass():

@@ -8,7 +8,8 @@ import pytest
 import torch
 
 from ecim_ref.config import EVAL_OFF, EnvConfig
-from ecim_ref.env import DEFAULT_JOINT_ANGLES, MODEL_PATH, NUM_ACTIONS, NUM_OBS, NUM_PROPRIO, AnymalEnv
+from ecim_ref.env import DEFAULT_JOINT_ANGLES, MODEL_PATH, AnymalEnv
+from ecim_ref.task import NUM_ACTIONS, NUM_OBS, NUM_PROPRIO
 from ecim_ref.task import OBS_SLICES, roll_pitch_yaw
 
 pytestmark = pytest.mark.mujoco

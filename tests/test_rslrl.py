@@ -11,7 +11,8 @@ pytest.importorskip("tensordict")
 
 from ecim_ref import config as C  # noqa: E402
 from ecim_ref import rslrl  # noqa: E402
-from ecim_ref.env import NUM_OBS, AnymalEnv  # noqa: E402
+from ecim_ref.env import AnymalEnv  # noqa: E402
+from ecim_ref.task import NUM_OBS  # noqa: E402
 
 pytestmark = pytest.mark.mujoco
 

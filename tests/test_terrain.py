@@ -4,7 +4,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from ecim_ref.terrain import TERRAINS, make_terrain
+from ecim_ref.config import TERRAINS
+from ecim_ref.terrain import make_terrain
 
 
 GROUPS_0_TO_2 = np.array([1, 1, 1, 0, 0, 0], np.uint8)   # rays see the terrain, not probes
