@@ -20,16 +20,6 @@ import sys
 from pathlib import Path
 
 
-def _floats(text: str) -> list[float]:
-    try:
-        vals = [float(x) for x in text.split(",")]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}")
-    if len(vals) != 3:
-        raise argparse.ArgumentTypeError(f"expected vx,vy,yaw_rate, got {text!r}")
-    return vals
-
-
 def _engine_arguments(p) -> None:
     """--device and --engine of the commands that build an environment without a TrainConfig."""
     p.add_argument("--device", default="cpu", help="torch device of the task and policy (default cpu)")
@@ -79,12 +69,13 @@ class Evaluate:
     @staticmethod
     def add_arguments(e) -> None:
         from .config import TrainConfig
+        from .settings import command_arg, positive_float, positive_int
         e.add_argument("checkpoint", type=Path)
         e.add_argument("--terrain", default=None, help="default: the checkpoint's")
-        e.add_argument("--command", type=_floats, action="append",
+        e.add_argument("--command", type=command_arg, action="append",
                        help="vx,vy,yaw_rate (repeatable; write --command=-0.5,0,0 when it starts with a minus)")
-        e.add_argument("--seconds", type=float, default=20.0)
-        e.add_argument("--robots", type=int, default=1, help="robots per command")
+        e.add_argument("--seconds", type=positive_float, default=20.0)
+        e.add_argument("--robots", type=positive_int, default=1, help="robots per command")
         e.add_argument("--seed", type=int, default=0)
         e.add_argument("--nthread", type=int, default=TrainConfig().nthread)
         _engine_arguments(e)
@@ -111,11 +102,12 @@ class Bench:
     @staticmethod
     def add_arguments(b) -> None:
         from .config import TrainConfig
+        from .settings import non_negative_float, positive_float, positive_int
         b.add_argument("what", choices=["env", "train", "actuator", "robust"])
         b.add_argument("--policy", type=Path, help="robust: the checkpoint.pt or policy.pt to push around")
-        b.add_argument("--robots", type=int, default=256, help="robust: robots (default 256)")
-        b.add_argument("--seconds", type=float, default=20.0, help="robust: seconds walked (default 20)")
-        b.add_argument("--push-interval", type=float, default=5.0,
+        b.add_argument("--robots", type=positive_int, default=256, help="robust: robots (default 256)")
+        b.add_argument("--seconds", type=positive_float, default=20.0, help="robust: seconds walked (default 20)")
+        b.add_argument("--push-interval", type=non_negative_float, default=5.0,
                        help="robust: seconds between pushes (default 5; 0: no pushes)")
         b.add_argument("--level", type=int, default=None, help="robust: terrain row (default: the middle one)")
         b.add_argument("--json", type=Path, default=None, help="actuator, robust: also write the figures as JSON")
@@ -187,8 +179,6 @@ class Bench:
         else:
             if args.policy is None:
                 raise ValueError("bench robust needs --policy")
-            if args.robots < 1 or not (args.seconds > 0) or not (args.push_interval >= 0):
-                raise ValueError("--robots and --seconds must be positive, --push-interval non-negative")
             r = bench.bench_robustness(args.policy, args.terrain, args.robots, args.seconds,
                                        args.push_interval or None, args.level, nthread=args.nthread)
             pushes = (f"a push of up to {r['max_push_vel_xy']:g} m/s every {r['push_interval_s']:g} s"
@@ -300,7 +290,8 @@ def build_parser(argv=None) -> argparse.ArgumentParser:
     """The parser; only the command named in argv (if any) gets its options, so
     that parsing imports no other command's module."""
     argv = sys.argv[1:] if argv is None else list(argv)
-    p = argparse.ArgumentParser(prog="python -m ecim_ref",
+    from .settings import OneLineParser
+    p = OneLineParser(prog="python -m ecim_ref",
                                 description="ECIM's reference implementation on a vectorised MuJoCo ANYmal C; "
                                             "`python -m ecim_ref COMMAND --help` for a command's options.")
     sub = p.add_subparsers(dest="cmd", required=True, metavar="{" + ",".join(COMMANDS) + "}")

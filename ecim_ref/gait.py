@@ -65,22 +65,13 @@ LIFT_M = 0.001
 """m: a foot whose lowest point is more than this above the ground has left it (geometric contact)."""
 
 
-def _command(text: str) -> tuple:
-    try:
-        c = tuple(float(x) for x in text.split(","))
-    except ValueError:
-        c = ()
-    if len(c) != 3 or not all(np.isfinite(c)):
-        raise argparse.ArgumentTypeError(f"a command is vx,vy,yaw_rate (finite numbers), got {text!r}")
-    return c
-
-
 def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    from .settings import command_arg, non_negative_float, positive_float
     p.add_argument("checkpoint", help="a checkpoint.pt or policy.pt")
-    p.add_argument("--command", type=_command, action="append", default=None,
+    p.add_argument("--command", type=command_arg, action="append", default=None,
                    help="vx,vy,yaw_rate (default 1,0,0); repeat for several (write --command=-0.5,0,0)")
-    p.add_argument("--seconds", type=float, default=6.0, help="measured time after --settle (default 6)")
-    p.add_argument("--settle", type=float, default=1.0, help="seconds walked before measuring (default 1)")
+    p.add_argument("--seconds", type=positive_float, default=6.0, help="measured time after --settle (default 6)")
+    p.add_argument("--settle", type=non_negative_float, default=1.0, help="seconds walked before measuring (default 1)")
     p.add_argument("--terrain", default=None, help="default: the checkpoint's")
     p.add_argument("--level", type=int, default=0, help="terrain row (difficulty) to walk on (default 0)")
     p.add_argument("--seed", type=int, default=0)

@@ -25,30 +25,21 @@ from .gl import GL_HINT
 
 
 
-def _command(text: str) -> tuple:
-    try:
-        vals = tuple(float(x) for x in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected vx,vy,yaw_rate, got {text!r}")
-    if len(vals) != 3:
-        raise argparse.ArgumentTypeError(f"expected vx,vy,yaw_rate, got {text!r}")
-    return vals
-
-
 def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """The `play` subcommand's options."""
+    from .settings import command_arg, positive_float, positive_int
     p.add_argument("checkpoint", type=Path, help="a checkpoint.pt or policy.pt")
     p.add_argument("--out", type=Path, required=True, help="FILE.gif (Pillow) or FILE.mp4 (imageio-ffmpeg)")
     p.add_argument("--terrain", default=None, help="default: the checkpoint's")
     p.add_argument("--level", type=int, default=0, help="terrain row (difficulty) the robots start on")
-    p.add_argument("--command", type=_command, action="append",
+    p.add_argument("--command", type=command_arg, action="append",
                    help="vx,vy,yaw_rate (default 1,0,0); repeat it for robots side by side; "
                         "write --command=-0.5,0,0 when it starts with a minus")
     p.add_argument("--schedule", default=None,
                    help="'demo' (walk 4 s, turn 4 s, stop) or 'START_S:vx,vy,yaw;START_S:...' for every robot")
-    p.add_argument("--robots", type=int, default=1, help="robots per command, side by side")
-    p.add_argument("--seconds", type=float, default=8.0)
-    p.add_argument("--fps", type=float, default=25.0, help="rounded to 50 Hz / an integer")
+    p.add_argument("--robots", type=positive_int, default=1, help="robots per command, side by side")
+    p.add_argument("--seconds", type=positive_float, default=8.0)
+    p.add_argument("--fps", type=positive_float, default=25.0, help="rounded to 50 Hz / an integer")
     p.add_argument("--width", type=int, default=0, help="panel width in pixels (default 640 for MP4, 400 for GIF)")
     p.add_argument("--height", type=int, default=0, help="panel height (default 480 for MP4, 300 for GIF)")
     p.add_argument("--colors", type=int, default=96, help="GIF palette size")
@@ -73,7 +64,7 @@ def play(args) -> dict:
     from . import video
     from .env import AnymalEnv
     from .evaluate import load_policy
-    if args.seconds <= 0:
+    if not args.seconds > 0:
         raise ValueError(f"--seconds must be positive, got {args.seconds}")
     if args.robots < 1:
         raise ValueError(f"--robots must be >= 1, got {args.robots}")

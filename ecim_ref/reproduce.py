@@ -260,16 +260,10 @@ def run(args) -> int:
 
 
 
-class _OneLineParser(argparse.ArgumentParser):
-    """argparse whose errors (an unknown option, a bad value) are one line `error: ...`, exit 2."""
-
-    def error(self, message):
-        self.exit(2, f"error: {message}\n")
-
-
 def main(argv=None) -> int:
     """reproduce.sh: `run` with one-line errors (exit 2) for bad input, no traceback."""
-    p = _OneLineParser(prog="reproduce.sh", description="Train a plan of runs (variants x terrains x seeds), "
+    from .settings import OneLineParser
+    p = OneLineParser(prog="reproduce.sh", description="Train a plan of runs (variants x terrains x seeds), "
                        "resumably, then write the report; --quick serves the committed evidence instead.")
     add_arguments(p)
     args = p.parse_args(sys.argv[1:] if argv is None else argv)

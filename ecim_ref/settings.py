@@ -12,6 +12,7 @@ command line never restates a default. Standard library only.
 
 from __future__ import annotations
 
+import argparse
 import ast
 import copy
 import dataclasses
@@ -420,6 +421,12 @@ def field_docs(cls) -> dict:
     return docs
 
 
+def _function_docs(path: Path) -> dict:
+    """{name: docstring on one line} of the top-level functions of a Python file, read without importing it."""
+    tree = ast.parse(path.read_text())
+    return {n.name: " ".join((ast.get_docstring(n) or "").split()) for n in tree.body if isinstance(n, ast.FunctionDef)}
+
+
 def help_config(base: TrainConfig | None = None) -> str:
     """Every settable field with its type, default (of `base`) and docstring: --help-config."""
     base = base or TrainConfig()
@@ -432,9 +439,8 @@ def help_config(base: TrainConfig | None = None) -> str:
     def walk(cls, obj, prefix):
         docs = field_docs(cls)
         if cls is RewardScales:  # what each term computes is written once, in task.py
-            from .task import REWARD_TERMS
-            docs = {k: f"{d} {' '.join(REWARD_TERMS[k].__doc__.split())}" if k in REWARD_TERMS else d
-                    for k, d in docs.items()}
+            terms = _function_docs(Path(__file__).with_name("task.py"))  # read, not imported: no torch for help
+            docs = {k: f"{d} {terms[k]}" if k in terms else d for k, d in docs.items()}
         for f in dataclasses.fields(cls):
             tp = _hints(cls)[f.name]
             group = _group_of(tp)
@@ -486,3 +492,55 @@ def config_from_args(args, shorthands=(), defaults: TrainConfig | None = None,
     sets = [f"{n}={getattr(args, n)}" for n in shorthands if getattr(args, n, None) is not None]
     cfg = apply_overrides(defaults or TrainConfig(), sets + list(getattr(args, "set", [])), ppo_skips_ecim)
     return validate(cfg)
+
+
+# --------------------------------------------------------------------------- command-line values
+class OneLineParser(argparse.ArgumentParser):
+    """argparse whose errors (an unknown option, a bad value) are one line `error: ...`, exit 2."""
+
+    def error(self, message):
+        self.exit(2, f"error: {message}\n")
+
+
+def command_arg(text: str) -> tuple[float, float, float]:
+    """An argparse type: a velocity command `vx,vy,yaw_rate` of three finite numbers (m/s, m/s, rad/s)."""
+    try:
+        c = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        c = ()
+    if len(c) != 3 or not all(math.isfinite(x) for x in c):
+        raise argparse.ArgumentTypeError(f"a command is vx,vy,yaw_rate (three finite numbers), got {text!r}")
+    return c
+
+
+def positive_float(text: str) -> float:
+    """An argparse type: a finite number > 0."""
+    try:
+        x = float(text)
+    except ValueError:
+        x = float("nan")
+    if not (math.isfinite(x) and x > 0):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
+    return x
+
+
+def non_negative_float(text: str) -> float:
+    """An argparse type: a finite number >= 0."""
+    try:
+        x = float(text)
+    except ValueError:
+        x = float("nan")
+    if not (math.isfinite(x) and x >= 0):
+        raise argparse.ArgumentTypeError(f"must be a non-negative number, got {text!r}")
+    return x
+
+
+def positive_int(text: str) -> int:
+    """An argparse type: an integer >= 1."""
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
+    return n

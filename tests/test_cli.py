@@ -91,6 +91,25 @@ def test_bad_configuration_values_give_one_line_errors_exit_2_before_any_simulat
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.parametrize("args, fragment", [
+    (["evaluate", "P", "--seconds", "-5"], "argument --seconds: must be a positive number"),
+    (["evaluate", "P", "--seconds", "nan"], "argument --seconds: must be a positive number"),
+    (["evaluate", "P", "--command", "nan,0,0"], "argument --command: a command is vx,vy,yaw_rate"),
+    (["evaluate", "P", "--command", "1,0"], "argument --command: a command is vx,vy,yaw_rate"),
+    (["evaluate", "P", "--robots", "0"], "argument --robots: must be a positive integer"),
+    (["gait", "P", "--settle", "-1"], "argument --settle: must be a non-negative number"),
+    (["gait", "P", "--command=1,inf,0"], "argument --command: a command is vx,vy,yaw_rate"),
+    (["play", "P", "--out", "{tmp}/x.gif", "--fps", "0"], "argument --fps: must be a positive number"),
+    (["bench", "robust", "--policy", "P", "--seconds", "inf"], "argument --seconds: must be a positive number"),
+])
+def test_bad_command_line_values_are_one_line_errors_naming_the_argument(args, fragment, tmp_path):
+    policy = ROOT / "evidence" / "archive" / "runs" / "ppo" / "flat" / "seed1" / "policy.pt"
+    r = _cli(*[str(policy) if a == "P" else a.format(tmp=tmp_path) for a in args], "--json", tmp_path / "r.json")
+    errs = _errors(r.stderr)
+    assert r.returncode == 2 and len(errs) == 1 and errs[0].startswith("error: ") and fragment in errs[0], errs
+    assert not (tmp_path / "r.json").exists() and not (tmp_path / "x.gif").exists()
+
+
 def test_reproduce_passes_settings_to_every_run_and_ecim_ones_to_the_ecim_variants(tmp_path):
     from ecim_ref.plan import make_plan
     plan = make_plan("smoke", out=tmp_path, overrides=["env.push_robots=false", "ecim.beta_max=0.02"])

@@ -111,10 +111,15 @@ def test_cli_with_a_gl_backend_that_is_not_installed(tmp_path):
 
 def test_bad_arguments_exit_2(tmp_path, capsys):
     assert play.run(_args(tmp_path / "x.avi")) == 2
-    assert play.run(_args(tmp_path / "x.gif", "--robots", "0")) == 2
+    args = _args(tmp_path / "x.gif")
+    args.robots = 0  # a caller past argparse (which refuses --robots 0 itself)
+    assert play.run(args) == 2
+    with pytest.raises(SystemExit):
+        _args(tmp_path / "x.gif", "--robots", "0")
     p = play.add_arguments(__import__("argparse").ArgumentParser())
     assert play.run(p.parse_args([str(tmp_path / "none.pt"), "--out", str(tmp_path / "x.gif")])) == 2
-    assert capsys.readouterr().err.count("error:") == 3
+    assert capsys.readouterr().err.count("error:") == 4
+    assert not (tmp_path / "x.gif").exists()
 
 
 @pytest.mark.mujoco
