@@ -47,19 +47,13 @@ What the paper leaves open and what we chose
   R_max = r_step_max * (1 - gamma^H) / (1 - gamma).  The caller derives
   r_step_max from the environment's positive reward scales.  This bound is
   loose, so R_t / R_max stays well below 1 in practice.
-* Defaults (`config.ECIMConfig`, and `AdaptiveEntropy`'s): beta_max = 0.005,
-  the grid search's choice (Sec. 3.4; `scripts/sweep_flat.sh`, PAPER_NOTES.md):
-  on flat ground beta_max 0.005 beat 0.01, and 0.02 and 0.04 made the action
-  std grow until learning collapsed, so the "more exploration early" the
-  text asks for did not help at our budget.  PPO's constant coefficient got
-  the same search and the same choice (0.005), so the decay schedule starts
-  at PPO's value and anneals from there; beta_min = 0.001 (keeps the
-  Gaussian's std from collapsing); tau = 200 episodes (with 1024-4096
-  environments and 1000-step episodes, tens of episodes end per 24-step PPO
-  iteration, so the window spans a few iterations; early on, when falls end
-  episodes quickly, it spans less).  The first default, beta_max = 0.02,
-  stalled learning.  The paper says only that {beta_max, tau} were found by
-  grid search.
+* Defaults (`config.ECIMConfig`, and `AdaptiveEntropy`'s; the paper says only
+  that {beta_max, tau} were found by grid search): beta_max = 0.005, our
+  grid search's choice (PAPER_NOTES.md, "Unpublished hyper-parameters");
+  beta_min = 0.001 (keeps the Gaussian's std from collapsing); tau = 200
+  episodes (with 1024-4096 environments and 1000-step episodes, tens of
+  episodes end per 24-step PPO iteration, so the window spans a few
+  iterations; early on, when falls end episodes quickly, it spans less).
 * R_t's returns come from the training episodes (the discounted extrinsic
   return of every episode that ends, pooled over the robots), not from the
   periodic evaluations: beta_t must follow the policy every iteration, and

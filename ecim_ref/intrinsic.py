@@ -55,16 +55,10 @@ What the paper leaves open and what we chose
   (Bellemare's + 0.01 would give 10 eta).  Rewards use the counts from before
   the rollout; `update` adds its states afterwards.
 * Default eta (`config.ECIMConfig`: eta_icm = eta_rnd = 0.002, eta_cnt =
-  0.0005), against legged_gym's ~0.02-0.03 task reward per policy step; the
-  paper gives none.  After normalisation the per-step ICM/RND value is
-  ~0.04-0.15 (measured on synthetic streams with 50-1000-step episodes), so
-  each bonus is ~1e-4-3e-4 per step, about 1 % of the task reward, and the
-  count bonus is 0.0005 for a new code and 0.00005 at N = 99.  The first
-  defaults were ten times larger (0.02, 0.02, 0.005, 3-10 % and ~20 % of the
-  task reward); with them ECIM's action std grew from 1.0 to 1.2-1.6 within
-  40 iterations on flat ground and learning stalled (PAPER_NOTES.md, "ECIM
-  with its first default weights stalled").  The class defaults below follow
-  the config.  The grid search of Sec. 3.4 (`sweep.py`) revisits them.
+  0.0005; the paper gives none): each bonus about 1 % of legged_gym's task
+  reward per policy step; how they were set and searched is in
+  PAPER_NOTES.md ("Unpublished hyper-parameters").  The class defaults
+  follow the config.
 
 References
 ----------

@@ -47,26 +47,10 @@ What the paper leaves open and what we chose
     gravity, 0.2 on linear velocity), so L_S asks the mean action to be
     insensitive at the scale of sensor noise, not to ignore real state
     changes.  CAPS likewise draws s' close to s, with a small per-task sigma.
-  - lambda_T = 0.003, lambda_S = 0.015 are the defaults (`config.ECIMConfig`):
-    the grid search (Sec. 3.4; PAPER_NOTES.md) scaled the pair from the
-    first choice below (0.01, 0.05) by 0, 0.3, 1 and 3 on flat ground, and
-    0.3 gave the best evaluation return (3 made it clearly worse).  The
-    reasoning that set the first choice's order of magnitude:
-  - lambda_T = 0.01: a trotting gait changes each joint target by about
-    A * 2 pi f dt ~ 1 * 2 pi * 1.5 Hz * 0.02 s ~ 0.2 per policy step (actions
-    are O(1), 12 joints), so L_T ~ 0.1-0.4 for a *good* gait; lambda_T = 0.01
-    keeps lambda_T L_T at 0.001-0.004, well below the PPO surrogate's
-    O(0.01-0.1), so it cannot flatten the gait, while its gradient is
-    consistent across updates and still removes step-to-step jitter, which
-    the surrogate gives no reason to keep.  legged_gym's action-rate reward
-    (-0.01 * dt * ||a_t - a_{t-1}||^2) already penalises jerky *sampled*
-    actions, so MCRF need not be strong.
-  - lambda_S = 0.05: a trained locomotion policy has ||d mu / d s||_F^2 of
-    order 10-100 (O(1) action changes per O(1) observation change), so L_S ~
-    sigma^2 * (10..100) ~ 0.025-0.25 at sigma = 0.05; lambda_S = 0.05 puts
-    lambda_S L_S in the same 0.001-0.01 band as the temporal term.  At
-    initialisation, an rsl_rl-sized MLP gives L_S ~ 2e-4, i.e. MCRF is
-    negligible early and grows only as the policy sharpens.
+  - lambda_T = 0.003, lambda_S = 0.015 (`config.ECIMConfig`): our grid
+    search's choice (Sec. 3.4 gives no values); the reasoning that set the
+    order of magnitude, and the search, are in PAPER_NOTES.md ("Unpublished
+    hyper-parameters").
 
 References
 ----------
