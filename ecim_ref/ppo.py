@@ -198,13 +198,17 @@ def compute_gae(rewards, values, dones, last_values, gamma=0.99, lam=0.95):
 # ----------------------------------------------------------------------------
 # Losses, eqs (1)-(4)
 # ----------------------------------------------------------------------------
-def surrogate_loss(log_prob, old_log_prob, advantages, clip_param=0.2):
-    """Clipped surrogate, eq. (2), with the ratio r_t of eq. (1); a loss to minimise.
+def importance_ratio(log_prob, old_log_prob):
+    """The importance-sampling ratio of eq. (1), from log-probabilities."""
+    return torch.exp(log_prob - old_log_prob)  # eq. (1): r_t = pi_theta / pi_old = exp(log pi - log pi_old)
+
+
+def surrogate_loss(r_t, advantages, clip_param=0.2):
+    """Clipped surrogate, eq. (2), of the ratio r_t of eq. (1); a loss to minimise.
 
     Returns -mean(min(r A_hat, clip(r, 1-epsilon, 1+epsilon) A_hat)).
     """
     epsilon = clip_param
-    r_t = torch.exp(log_prob - old_log_prob)  # eq. (1): r_t = pi_theta / pi_old = exp(log pi - log pi_old)
     A_hat = advantages
     L_clip = torch.min(r_t * A_hat, torch.clamp(r_t, 1.0 - epsilon, 1.0 + epsilon) * A_hat)  # eq. (2)
     return -L_clip.mean()
@@ -341,11 +345,17 @@ def entropy_bonus_loss(L_ppo, entropy, entropy_coef, actor_critic=None, batch=No
     return L_ppo - entropy_coef * entropy.mean(), {}  # L^PPO - c_ent E[H]
 
 
-def ppo_update(actor_critic, optimizer, storage, *, generator, num_epochs=5, num_mini_batches=4,
-               clip_param=0.2, value_loss_coef=1.0, entropy_coef=0.005, use_clipped_value_loss=True,
-               desired_kl=0.01, schedule="adaptive", learning_rate=1e-3, max_grad_norm=1.0,
+def ppo_update(actor_critic, optimizer, storage, hp, *, generator, entropy_coef, learning_rate,
                loss_fn=entropy_bonus_loss):
     """Epochs x minibatches of gradient steps on the loss ``loss_fn`` assembles.
+
+    ``hp`` holds the hyper-parameters, under the names of `config.PPOConfig`
+    (Table 1; any object with these attributes will do, e.g. a
+    ``types.SimpleNamespace``): num_learning_epochs, num_mini_batches,
+    clip_param, value_loss_coef, use_clipped_value_loss, desired_kl, schedule,
+    max_grad_norm. ``entropy_coef`` (PPO's constant, or ECIM's beta_t) and
+    ``learning_rate`` (the adaptive schedule's current value) change between
+    calls and are passed apart.
 
     Per minibatch: L^PPO = -L^CLIP + c1 L^VF (eqs (2)-(4)), then
     ``loss_fn(L_ppo, entropy, entropy_coef, actor_critic, batch) -> (loss,
@@ -359,33 +369,33 @@ def ppo_update(actor_critic, optimizer, storage, *, generator, num_epochs=5, num
     carries the returned lr to the next call). Returns (stats, new_lr), stats
     being means over minibatches (learning_rate: the final one).
     """
-    c1 = value_loss_coef
+    c1, clip_param, schedule, desired_kl = hp.value_loss_coef, hp.clip_param, hp.schedule, hp.desired_kl
     lr = float(learning_rate)
     for group in optimizer.param_groups:
         group["lr"] = lr
     old_std = actor_critic.std.detach().clone()  # the rollout's sigma (state-independent)
     sums, n = defaultdict(float), 0
-    for batch in storage.minibatches(num_mini_batches, num_epochs, generator):
+    for batch in storage.minibatches(hp.num_mini_batches, hp.num_learning_epochs, generator):
         log_prob, entropy, value, mean = actor_critic.evaluate(batch["obs"], batch["actions"])
+        r_t = importance_ratio(log_prob, batch["old_log_probs"])
         with torch.no_grad():
             kl = gaussian_kl(batch["old_means"], old_std, mean, actor_critic.std).mean()
-            r_t = torch.exp(log_prob - batch["old_log_probs"])
             clip_fraction = ((r_t - 1.0).abs() > clip_param).float().mean()
         if schedule == "adaptive" and desired_kl is not None:
             lr = adaptive_lr(lr, kl.item(), desired_kl)
             for group in optimizer.param_groups:
                 group["lr"] = lr
 
-        surrogate = surrogate_loss(log_prob, batch["old_log_probs"], batch["advantages"], clip_param)
+        surrogate = surrogate_loss(r_t, batch["advantages"], clip_param)
         v_loss = value_loss(value, batch["old_values"], batch["returns"], clip_param,
-                            clipped=use_clipped_value_loss)
+                            clipped=hp.use_clipped_value_loss)
         H = entropy.mean()
         batch["policy_mean"] = mean  # mu_theta(s) with its graph, so the loss need not recompute it
         loss, extra_stats = loss_fn(ppo_loss(surrogate, v_loss, c1), entropy, entropy_coef, actor_critic, batch)
 
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
-        nn.utils.clip_grad_norm_(actor_critic.parameters(), max_grad_norm)
+        nn.utils.clip_grad_norm_(actor_critic.parameters(), hp.max_grad_norm)
         optimizer.step()
 
         sums["surrogate_loss"] += surrogate.item()

@@ -171,12 +171,9 @@ class Trainer:
             last_values = self.ac.value(self.obs)
             terminal_values = self.ac.value(st.next_obs.flatten(0, 1)).view(st.num_steps, st.num_envs)
         st.compute_returns(last_values, p.gamma, p.lam, terminal_values=terminal_values)
-        stats, self.lr = ppo_update(
-            self.ac, self.optimizer, st, generator=self.gen_mb, num_epochs=p.num_learning_epochs,
-            num_mini_batches=p.num_mini_batches, clip_param=p.clip_param, value_loss_coef=p.value_loss_coef,
-            entropy_coef=self.objective.entropy_coef(), use_clipped_value_loss=p.use_clipped_value_loss,
-            desired_kl=p.desired_kl, schedule=p.schedule, learning_rate=self.lr, max_grad_norm=p.max_grad_norm,
-            loss_fn=self.objective.loss_fn())
+        stats, self.lr = ppo_update(self.ac, self.optimizer, st, p, generator=self.gen_mb,
+                                    entropy_coef=self.objective.entropy_coef(), learning_rate=self.lr,
+                                    loss_fn=self.objective.loss_fn())
         row.update(stats)
         row["explained_variance"] = explained_variance(st.values.flatten(), st.returns.flatten())
         row["action_std"] = float(self.ac.std.detach().mean())

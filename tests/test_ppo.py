@@ -7,6 +7,8 @@ import pathlib
 import pytest
 import torch
 
+from ecim_ref.config import PPOConfig
+
 torch.set_num_threads(1)
 
 PPO_PATH = pathlib.Path(__file__).resolve().parents[1] / "ecim_ref" / "ppo.py"
@@ -106,7 +108,7 @@ def test_surrogate_loss_hand_values_and_zero_grad_where_clipped():
     per_sample = torch.tensor([2.2, 2.4, 1.0, -2.2, -3.0, -1.6])
     old = torch.zeros(6)
     logp = torch.log(r).requires_grad_(True)
-    loss = ppo.surrogate_loss(logp, old, A, clip_param=0.2)
+    loss = ppo.surrogate_loss(ppo.importance_ratio(logp, old), A, clip_param=0.2)
     assert close(loss, -per_sample.mean(), 1e-6)
     loss.backward()
     clipped = torch.tensor([False, True, False, False, False, True])
@@ -244,7 +246,8 @@ def test_ppo_update_learns_contextual_bandit():
             r = -(a[:, 0] - 0.5) ** 2
             st.add(obs, obs, a, lp, v, r, torch.ones(N), torch.zeros(N), mu)
         st.compute_returns(torch.zeros(N), 0.99, 0.95)
-        stats, lr = ppo.ppo_update(ac, opt, st, generator=g, learning_rate=lr, loss_fn=loss_fn)
+        stats, lr = ppo.ppo_update(ac, opt, st, PPOConfig(), generator=g, entropy_coef=0.005, learning_rate=lr,
+                                   loss_fn=loss_fn)
     err1 = (ac.act_inference(probe) - 0.5).abs().mean().item()
     assert err1 < 0.5 * err0, (err0, err1)
     assert set(stats) >= {"surrogate_loss", "value_loss", "entropy", "kl", "clip_fraction",
