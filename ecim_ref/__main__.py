@@ -20,14 +20,6 @@ import sys
 from pathlib import Path
 
 
-def _engine_arguments(p) -> None:
-    """--device and --engine of the commands that build an environment without a TrainConfig."""
-    p.add_argument("--device", default="cpu", help="torch device of the task and policy (default cpu)")
-    p.add_argument("--engine", default="auto", choices=("auto", "batch", "warp"),
-                   help="physics engine: batch (mujoco.batch, CPU), warp (MuJoCo Warp on --device; "
-                        "pip install -e '.[gpu]'), auto (default: warp on a CUDA device, else batch)")
-
-
 # Adapters: the commands whose working module has no command line of its own.
 # Each has the interface of a command module: add_arguments(parser), run(args) -> int.
 
@@ -69,7 +61,7 @@ class Evaluate:
     @staticmethod
     def add_arguments(e) -> None:
         from .config import TrainConfig
-        from .settings import command_arg, positive_float, positive_int
+        from .settings import command_arg, engine_arguments, positive_float, positive_int
         e.add_argument("checkpoint", type=Path)
         e.add_argument("--terrain", default=None, help="default: the checkpoint's")
         e.add_argument("--command", type=command_arg, action="append",
@@ -78,7 +70,7 @@ class Evaluate:
         e.add_argument("--robots", type=positive_int, default=1, help="robots per command")
         e.add_argument("--seed", type=int, default=0)
         e.add_argument("--nthread", type=int, default=TrainConfig().nthread)
-        _engine_arguments(e)
+        engine_arguments(e)
         e.add_argument("--json", type=Path, help="also write the results here")
 
     @staticmethod
@@ -102,7 +94,7 @@ class Bench:
     @staticmethod
     def add_arguments(b) -> None:
         from .config import TrainConfig
-        from .settings import non_negative_float, positive_float, positive_int
+        from .settings import engine_arguments, non_negative_float, positive_float, positive_int
         b.add_argument("what", choices=["env", "train", "actuator", "robust"])
         b.add_argument("--policy", type=Path, help="robust: the checkpoint.pt or policy.pt to push around")
         b.add_argument("--robots", type=positive_int, default=256, help="robust: robots (default 256)")
@@ -123,7 +115,7 @@ class Bench:
         b.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                        help="a setting: env.* (env), or a train setting for every variant (train), "
                             "e.g. ppo.actor_hidden=128,64,32")
-        _engine_arguments(b)
+        engine_arguments(b)
 
     @staticmethod
     def run(args) -> int:

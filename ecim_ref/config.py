@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Tuple
+from typing import Literal, Tuple
 
 
 @dataclass
@@ -63,9 +63,9 @@ class EnvConfig:
     """physics steps per policy step (50 Hz policy: sim_dt * decimation = 0.02 s)."""
     haa_stop: bool = False
     """keep Menagerie's hip-abduction range (-0.72 ... 0.49, mirrored) as a joint stop; legged_gym's URDF has none."""
-    base_inertia: str = "legged_gym"
+    base_inertia: Literal["legged_gym", "menagerie"] = "legged_gym"
     """base mass and inertia: "legged_gym" (26.37 kg, the URDF's base with every fixed link) or "menagerie" (19.20 kg)."""
-    actuator: str = "lagged_pd"
+    actuator: Literal["lagged_pd", "pd"] = "lagged_pd"
     """"lagged_pd": PD on a first-order torque lag at every physics step (actuator.py, the ANYdrive's measured response); "pd": MuJoCo's position actuator, kp 80, kv 2."""
     actuator_kp: float = 80.0
     """stiffness of the lagged PD law, N m/rad."""
@@ -83,7 +83,7 @@ class EnvConfig:
     """MuJoCo solref (time constant s, damping ratio) of the feet's contacts (the contact study, PAPER_NOTES.md)."""
     foot_solimp: Tuple[float, ...] = (0.9, 0.95, 0.001, 0.5, 2.0)
     """MuJoCo solimp of the feet's contacts."""
-    cone: str = "elliptic"
+    cone: Literal["pyramidal", "elliptic"] = "elliptic"
     """MuJoCo friction cone: "pyramidal" or "elliptic"."""
     impratio: float = 100.0
     """MuJoCo impratio (friction-to-normal impedance ratio; elliptic cones only)."""
@@ -179,7 +179,7 @@ class PPOConfig:
     """minibatches per epoch (Table 1: 98304 / 24576)."""
     learning_rate: float = 1e-3
     """initial Adam learning rate."""
-    schedule: str = "adaptive"
+    schedule: Literal["adaptive", "fixed"] = "adaptive"
     """"adaptive" (KL-based, rsl_rl) or "fixed"."""
     desired_kl: float = 0.01
     """target KL of the adaptive schedule (Table 1)."""
@@ -198,7 +198,7 @@ class ECIMConfig:
     """temporal and spatial smoothness losses (Sec. 3.2)."""
     use_imdeem: bool = True
     """intrinsic rewards (Sec. 3.3)."""
-    entropy_schedule: str = "decay"
+    entropy_schedule: Literal["decay", "paper", "constant"] = "decay"
     """beta_t schedule: "decay" (matches the text), "paper" (eq. (6) literally) or "constant"."""
     beta_max: float = 0.005
     """largest entropy coefficient (the grid search's best; 0.02 and above collapse learning, PAPER_NOTES.md)."""
@@ -222,9 +222,9 @@ class ECIMConfig:
     """RND reward weight, eq. (12)."""
     eta_cnt: float = 0.0005
     """pseudo-count reward weight, eq. (14)."""
-    pseudo_count_form: str = "bellemare"
+    pseudo_count_form: Literal["bellemare", "paper"] = "bellemare"
     """eq. (13): "bellemare" (Bellemare et al. 2016) or "paper" (as printed)."""
-    novelty_state: str = "proprio+scan"
+    novelty_state: Literal["proprio", "proprio+scan", "scan"] = "proprio+scan"
     """state used for novelty: "proprio", "proprio+scan" or "scan"."""
     intrinsic_lr: float = 1e-3
     """learning rate of the ICM and RND networks."""
@@ -321,13 +321,13 @@ def variant_config(name: str) -> ECIMConfig | None:
 class TrainConfig:
     """One training run."""
 
-    variant: str = "ppo"
+    variant: Literal[VARIANTS] = "ppo"
     """one of VARIANTS."""
-    terrain: str = "flat"
+    terrain: Literal[TERRAINS] = "flat"
     """terrain name (TERRAINS)."""
     seed: int = 1
     """root seed; every random stream derives from it."""
-    budget: str = "standard"
+    budget: Literal[tuple(BUDGETS)] = "standard"
     """name of the budget in BUDGETS."""
     num_envs: int = 0
     """override of the budget's robots (0: the budget's)."""

@@ -45,6 +45,8 @@ import mujoco.batch as mjb
 import numpy as np
 import torch
 
+from .config import ENGINES
+
 MUJOCO_WARNINGS = [0]
 """MuJoCo warnings seen by this process (counted, never printed)."""
 
@@ -154,16 +156,13 @@ class BatchEngine(Engine):
         self.expected_time[:] = sd["expected_time"]
 
 
-ENGINES = ("batch", "warp")
-"""Every engine by name: "batch" (mujoco.batch, CPU), "warp" (engine_warp.py: MuJoCo Warp, CUDA or Warp's CPU)."""
-
-
 def resolve_engine(name: str, device="cpu") -> str:
-    """The engine that `name` means on `device`: "auto" is "warp" on a CUDA device, else "batch"."""
+    """The engine that `name` (one of config.ENGINES) means on `device`: "auto" is "warp" on a CUDA
+    device, else "batch" (mujoco.batch, CPU); "warp" is engine_warp.py (MuJoCo Warp, CUDA or Warp's CPU)."""
+    if name not in ENGINES:
+        raise ValueError(f"unknown engine {name!r}; valid: {', '.join(ENGINES)}")
     if name == "auto":
         return "warp" if torch.device(device).type == "cuda" else "batch"
-    if name not in ENGINES:
-        raise ValueError(f"unknown engine {name!r}; valid: auto, {', '.join(ENGINES)}")
     return name
 
 

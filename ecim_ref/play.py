@@ -27,7 +27,7 @@ from .gl import GL_HINT
 
 def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """The `play` subcommand's options."""
-    from .settings import command_arg, positive_float, positive_int
+    from .settings import command_arg, engine_arguments, positive_float, positive_int
     p.add_argument("checkpoint", type=Path, help="a checkpoint.pt or policy.pt")
     p.add_argument("--out", type=Path, required=True, help="FILE.gif (Pillow) or FILE.mp4 (imageio-ffmpeg)")
     p.add_argument("--terrain", default=None, help="default: the checkpoint's")
@@ -50,10 +50,7 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("--camera-elevation", type=float, default=-18.0)
     p.add_argument("--no-label", action="store_true", help="no time / command text in the frames")
     p.add_argument("--nthread", type=int, default=1)
-    p.add_argument("--device", default="cpu", help="torch device of the task and policy (default cpu)")
-    p.add_argument("--engine", default="auto", choices=("auto", "batch", "warp"),
-                   help="physics engine: batch (mujoco.batch, CPU), warp (MuJoCo Warp on --device; "
-                        "pip install -e '.[gpu]'), auto (default: warp on a CUDA device, else batch)")
+    engine_arguments(p)
     p.add_argument("--no-progress", action="store_true")
     return p
 

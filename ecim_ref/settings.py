@@ -25,7 +25,7 @@ import types
 import typing
 from pathlib import Path
 
-from .config import BUDGETS, ENGINES, PRE_PLANT, TERRAINS, VARIANTS, ECIMConfig, RewardScales, TrainConfig, variant_config
+from .config import ENGINES, PRE_PLANT, ECIMConfig, RewardScales, TrainConfig, variant_config
 
 
 # ---------------------------------------------------------------------------
@@ -33,19 +33,26 @@ from .config import BUDGETS, ENGINES, PRE_PLANT, TERRAINS, VARIANTS, ECIMConfig,
 # saved and loaded back (config.json), checked (validate) and listed with its
 # docstring (--help-config). The types come from the field annotations.
 
-CHOICES = {
-    "variant": VARIANTS,
-    "terrain": TERRAINS,
-    "budget": tuple(BUDGETS),
-    "ppo.schedule": ("adaptive", "fixed"),
-    "env.base_inertia": ("legged_gym", "menagerie"),
-    "env.actuator": ("lagged_pd", "pd"),
-    "env.cone": ("pyramidal", "elliptic"),
-    "ecim.entropy_schedule": ("decay", "paper", "constant"),
-    "ecim.pseudo_count_form": ("bellemare", "paper"),
-    "ecim.novelty_state": ("proprio", "proprio+scan", "scan"),
-}
-"""The string fields that take one of a few names (checked by validate, listed by --help-config)."""
+def _is_choice(tp) -> bool:
+    return typing.get_origin(tp) is typing.Literal
+
+
+def _choices(cls=TrainConfig, prefix: str = "") -> dict:
+    """{field: its names} of every field annotated `Literal[...]` in the config dataclasses."""
+    out = {}
+    for name, tp in typing.get_type_hints(cls).items():
+        if _is_choice(tp):
+            out[prefix + name] = typing.get_args(tp)
+        else:
+            group = next((a for a in (tp, *typing.get_args(tp)) if dataclasses.is_dataclass(a)), None)
+            if group is not None:
+                out.update(_choices(group, f"{prefix}{name}."))
+    return out
+
+
+CHOICES = _choices()
+"""The string fields that take one of a few names, read from their `Literal` annotations in config.py
+(checked by validate, listed by --help-config)."""
 
 LEGACY_KEYS = {"env.randomize": "env.randomize_reset"}
 """config.json keys of older versions that from_dict still reads: old name -> today's field."""
@@ -75,6 +82,8 @@ def _describe_type(tp) -> str:
         return "true/false"
     if tp in (int, float, str):
         return {int: "integer", float: "number", str: "string"}[tp]
+    if _is_choice(tp):
+        return "one of " + ", ".join(typing.get_args(tp))
     args = typing.get_args(tp)
     if len(args) == 2 and args[1] is Ellipsis:
         if typing.get_origin(args[0]) is tuple:
@@ -100,7 +109,7 @@ def _convert(tp, value, name: str):
         if not math.isfinite(value):
             raise ValueError(f"{name} must be a finite number, got {value!r}")
         return float(value)
-    if tp is str:
+    if tp is str or _is_choice(tp):  # a choice's name is checked by validate (CHOICES)
         if not isinstance(value, str):
             raise bad
         return value
@@ -135,7 +144,7 @@ def _parse(tp, text: str, name: str):
         except ValueError:
             raise ValueError(f"{name} must be {'an integer' if tp is int else 'a number'}, got {text!r}") from None
         return _convert(tp, value, name)
-    if tp is str:
+    if tp is str or _is_choice(tp):
         return text
     if typing.get_origin(tp) is tuple:
         if text[:1] in "([":
@@ -467,7 +476,8 @@ def add_cli_arguments(parser, shorthands=(), defaults: TrainConfig | None = None
     hints = _hints(TrainConfig)
     for name in shorthands:
         what = f"one of {', '.join(CHOICES[name])}" if name in CHOICES else docs[name].rstrip(".")
-        parser.add_argument(f"--{name.replace('_', '-')}", dest=name, default=None, type=hints[name],
+        tp = str if _is_choice(hints[name]) else hints[name]  # a name is checked by validate, with its list
+        parser.add_argument(f"--{name.replace('_', '-')}", dest=name, default=None, type=tp,
                             metavar=name.upper(), help=f"{what}; default {getattr(defaults, name)}")
     parser.add_argument("--set", dest="set", action="append", default=[], metavar="NAME=VALUE",
                         help="set any configuration field, e.g. env.push_robots=false, ppo.learning_rate=3e-4 "
@@ -544,3 +554,11 @@ def positive_int(text: str) -> int:
     if n < 1:
         raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
     return n
+
+
+def engine_arguments(p) -> None:
+    """--device and --engine of the commands that build an environment without a TrainConfig."""
+    p.add_argument("--device", default="cpu", help="torch device of the task and policy (default cpu)")
+    p.add_argument("--engine", default="auto", choices=ENGINES,
+                   help="physics engine: batch (mujoco.batch, CPU), warp (MuJoCo Warp on --device; "
+                        "pip install -e '.[gpu]'), auto (default: warp on a CUDA device, else batch)")

@@ -211,6 +211,13 @@ def test_choices_agree_with_the_modules_that_use_them():
     from ecim_ref.ecim import NOVELTY_STATES
     assert set(S.CHOICES["ecim.novelty_state"]) == set(NOVELTY_STATES)
     assert set(S.CHOICES["budget"]) == set(C.BUDGETS) and S.CHOICES["terrain"] == C.TERRAINS
+    assert S.CHOICES["variant"] == C.VARIANTS
+    # the standalone algorithm module keeps its own names (it imports nothing of the package)
+    from ecim_ref.entropy import AdaptiveEntropy
+    assert set(S.CHOICES["ecim.entropy_schedule"]) == set(AdaptiveEntropy.SCHEDULES)
+    # CHOICES is read from the Literal annotations: a field's type says its names
+    import typing
+    assert typing.get_args(typing.get_type_hints(C.EnvConfig)["cone"]) == S.CHOICES["env.cone"]
 
 
 def test_every_field_has_a_docstring_and_help_config_lists_it_with_its_default():
