@@ -10,6 +10,7 @@ torch or MuJoCo.
 from __future__ import annotations
 
 import csv
+import math
 import io
 import os
 from pathlib import Path
@@ -51,3 +52,21 @@ def read_csv(path: Path) -> list[dict]:
     """The rows of a CSV as dicts of strings (empty cells are '')."""
     with open(path, newline="") as f:
         return list(csv.DictReader(f))
+
+
+def read_numbers(path: Path) -> list[dict]:
+    """The rows of a run's CSV as dicts of floats (an empty or non-numeric cell is NaN); a file that
+    cannot be read, or has no rows, is a ValueError naming it."""
+    try:
+        rows = read_csv(path)
+    except (OSError, UnicodeDecodeError, csv.Error) as e:
+        raise ValueError(f"cannot read {path}: {e}")
+    if not rows:
+        raise ValueError(f"{path} has no rows")
+
+    def num(s):
+        try:
+            return float(s)
+        except (TypeError, ValueError):
+            return math.nan
+    return [{k: num(v) for k, v in r.items() if k is not None} for r in rows]

@@ -11,31 +11,19 @@ torch nor MuJoCo (files through `files.py`, Matplotlib's object API).
 
 from __future__ import annotations
 
-import csv
 import io
 import math
 from pathlib import Path
 
 import numpy as np
 
-from .files import atomic_write_bytes, read_csv
+from .files import atomic_write_bytes, read_numbers
 
 
 def _read(path: Path) -> dict:
     """column -> float array of a run's CSV (empty or non-numeric cells NaN)."""
-    try:
-        rows = read_csv(path)
-    except (OSError, UnicodeDecodeError, csv.Error) as e:
-        raise ValueError(f"cannot read {path}: {e}")
-    if not rows:
-        raise ValueError(f"{path} has no rows")
-
-    def num(s):
-        try:
-            return float(s)
-        except (TypeError, ValueError):
-            return math.nan
-    return {k: np.array([num(r.get(k)) for r in rows]) for k in rows[0] if k is not None}
+    rows = read_numbers(path)
+    return {k: np.array([r.get(k, math.nan) for r in rows]) for k in rows[0]}
 
 
 def plot_run(run_dir: Path, out: Path, title: str | None = None) -> Path:

@@ -40,7 +40,6 @@ Python `csv` module documentation (DictReader).
 """
 from __future__ import annotations
 
-import csv
 import json
 import math
 import re
@@ -50,7 +49,7 @@ from pathlib import Path
 import numpy as np
 
 from .config import PAPER_TERRAINS, TERRAINS, VARIANTS
-from .files import read_csv
+from .files import read_numbers
 
 ORDER = PAPER_TERRAINS + tuple(t for t in TERRAINS if t not in PAPER_TERRAINS)
 """Terrain order of the report's columns: the paper's six, then the others."""
@@ -79,21 +78,11 @@ class Run:
 
 
 def _read_csv(path: Path) -> tuple[dict, list]:
-    """(column -> array, row dicts of floats) of a run's CSV, via files.read_csv."""
-    try:
-        rows = read_csv(path)
-    except (OSError, UnicodeDecodeError, csv.Error) as e:
-        raise ValueError(f"cannot read {path}: {e}")
-    if not rows or "iteration" not in rows[0]:
-        raise ValueError(f"{path} has no rows or no 'iteration' column")
-
-    def num(s):  # a cell that is empty or not a number (a column we do not use) reads NaN
-        try:
-            return float(s)
-        except (TypeError, ValueError):
-            return math.nan
-    dicts = [{k: num(v) for k, v in r.items() if k is not None} for r in rows]
-    cols = {k: np.array([d.get(k, math.nan) for d in dicts]) for k in rows[0] if k is not None}
+    """(column -> array, row dicts of floats) of a run's CSV, via files.read_numbers."""
+    dicts = read_numbers(path)  # a cell that is empty or not a number (a column we do not use) reads NaN
+    if "iteration" not in dicts[0]:
+        raise ValueError(f"{path} has no 'iteration' column")
+    cols = {k: np.array([d.get(k, math.nan) for d in dicts]) for k in dicts[0]}
     if not np.isfinite(cols["iteration"]).all():
         raise ValueError(f"{path}: the 'iteration' column has empty or non-numeric cells")
     return cols, dicts

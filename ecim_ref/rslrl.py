@@ -54,6 +54,7 @@ except ImportError:  # the optional extra is absent: the module still imports, t
     VecEnv, TensorDict = object, None
 
 from .env import AnymalEnv
+from .files import read_csv, write_csv
 from .task import NUM_ACTIONS
 
 RSL_HINT = "rsl_rl is not installed: pip install 'ecim_ref[rsl_rl]' (rsl-rl-lib >= 5)"
@@ -189,7 +190,6 @@ def train_rslrl(tcfg, out: Path | None = None, progress: bool = False) -> list[d
     seeds(seed)["init"]. Writes OUT/metrics.csv and OUT/model.pt when `out` is given.
     """
     _require()
-    from .files import write_csv
     from .train import seeds
     b = tcfg.resolved_budget()
     torch.set_num_threads(tcfg.torch_threads)
@@ -217,12 +217,6 @@ def train_rslrl(tcfg, out: Path | None = None, progress: bool = False) -> list[d
 
 
 # ---------------------------------------------------------------------------- cross-check
-def _read_csv(path: Path) -> list[dict]:
-    import csv
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
-
-
 def _curve(rows: list[dict]) -> tuple[np.ndarray, np.ndarray]:
     x = np.array([float(r["env_steps"]) for r in rows])
     y = np.array([float(r["mean_return"]) if r.get("mean_return") not in (None, "") else np.nan for r in rows])
@@ -311,7 +305,7 @@ def our_run(results: Path, tcfg) -> Path:
     found = S.load_config(run)
     if dataclasses.replace(found, **{f: getattr(tcfg, f) for f in EXEC_FIELDS}) != tcfg:
         raise ValueError(f"--ours: {run} is a run of another configuration (give the same --budget and --set)")
-    if len(_read_csv(run / "metrics.csv")) < tcfg.resolved_budget().iterations:
+    if len(read_csv(run / "metrics.csv")) < tcfg.resolved_budget().iterations:
         raise ValueError(f"--ours: {run} is unfinished")
     return run
 
@@ -337,13 +331,13 @@ def crosscheck(out: Path, figure: Path, budget: str = "standard", seeds=(1, 2, 3
         od = out / "ours" / f"seed{seed}"
         if ours_from is not None:
             od = our_run(ours_from, tcfg)
-        elif not (od / "metrics.csv").exists() or len(_read_csv(od / "metrics.csv")) < b.iterations:
+        elif not (od / "metrics.csv").exists() or len(read_csv(od / "metrics.csv")) < b.iterations:
             train(tcfg, od, resume=True, progress=progress, evaluator=None)
-        ours[f"seed{seed}"] = _curve(_read_csv(od / "metrics.csv"))
+        ours[f"seed{seed}"] = _curve(read_csv(od / "metrics.csv"))
         rd = out / "rsl_rl" / f"seed{seed}"
-        if not (rd / "metrics.csv").exists() or len(_read_csv(rd / "metrics.csv")) < b.iterations:
+        if not (rd / "metrics.csv").exists() or len(read_csv(rd / "metrics.csv")) < b.iterations:
             train_rslrl(dataclasses.replace(tcfg), rd, progress=progress)
-        theirs[f"seed{seed}"] = _curve(_read_csv(rd / "metrics.csv"))
+        theirs[f"seed{seed}"] = _curve(read_csv(rd / "metrics.csv"))
     b = tcfg.resolved_budget()
     title = (f"PPO on {terrain}: ecim_ref vs rsl_rl {_rsl_version()}, {b.num_envs} robots x {b.num_steps} steps x "
              f"{b.iterations} iterations, seeds {','.join(map(str, seeds))}")
