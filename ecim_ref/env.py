@@ -32,8 +32,10 @@ What the paper leaves open and what we chose (PAPER_NOTES.md)
   - With `set_commands` the commands are fixed: a robot that is reset sees the
     fixed command in its very first observation.
   - `record_substeps=True` (evaluation) steps one physics substep at a time
-    and returns every substep's torques, joint and base accelerations in
-    `info["substeps"]`, so that eq. (20) differences at the simulation step.
+    and returns every substep's torques and state (and the velocities before
+    the first) in `info["substeps"]`, so that the accelerations of eqs. (20)
+    and (24) (`metrics.joint_acceleration`, `metrics.base_acceleration`)
+    difference at the simulation step.
 
 References: Rudin et al., "Learning to Walk in Minutes Using Massively Parallel
 Deep RL", CoRL 2021; MuJoCo 4 `mujoco.batch` documentation.
@@ -138,7 +140,7 @@ class AnymalEnv:
         self.origins = self._origins_table[self.levels, self.cols].clone()
         self.commands, self.fixed_commands = z(n, 4), None
         self.actions, self.last_actions = z(n, NUM_ACTIONS), z(n, NUM_ACTIONS)
-        self.last_dof_vel, self.last_base_vel = z(n, 12), z(n, 3)
+        self.last_dof_vel = z(n, 12)
         self.feet_air_time, self.last_contacts = z(n, 4), z(n, 4, dtype=torch.bool)
         self.episode_length = z(n, dtype=torch.long)
         self.episode_sums = {k: z(n) for k in self.reward_names}
@@ -194,7 +196,7 @@ class AnymalEnv:
         else:
             self.actuator.reset(ids)
             self.engine.ctrl[ids] = 0.0
-        for t in (self.actions, self.last_actions, self.last_dof_vel, self.last_base_vel, self.feet_air_time,
+        for t in (self.actions, self.last_actions, self.last_dof_vel, self.feet_air_time,
                   self.episode_return, *self.episode_sums.values()):
             t[ids] = 0.0
         self.last_contacts[ids] = False
@@ -282,9 +284,8 @@ class AnymalEnv:
         self.episode_return += rewards
         for k, v in terms.items():
             self.episode_sums[k] += v
-        info = self._info(st, terms, time_outs, unstable, substeps)
+        info = self._info(st, time_outs, unstable, substeps)
         self.last_dof_vel.copy_(st.dof_vel)
-        self.last_base_vel.copy_(st.extra["base_vel_w"])
         # command resampling and the heading command (legged_gym's post-physics order)
         self._resample_commands((self.episode_length % self.resample_every == 0).nonzero()[:, 0])
         if cfg.heading_command and self.fixed_commands is None:
@@ -308,31 +309,27 @@ class AnymalEnv:
 
         With MuJoCo's position actuators ("pd") the targets go to ctrl and the engine runs all substeps in
         one call; with the lagged PD law the torque is computed before every substep. `record_substeps`
-        (evaluation) returns every substep's torques, joint and base accelerations and state."""
+        (evaluation) returns every substep's torques and state, and qvel_start, the velocities before the first."""
         eng, h = self.engine, self.model.opt.timestep
         if self.actuator is None:
             eng.ctrl[:] = target
             if not self.record_substeps:
                 return eng.step(self.cfg.decimation).to(self.sim_device), None
         unstable = torch.zeros(self.num_envs, dtype=torch.bool, device=self.sim_device)
-        rec = {k: [] for k in ("torques", "joint_acc", "base_lin_acc", "qpos", "qvel", "sensordata")}
-        qv = eng.qvel.clone() if self.record_substeps else None
+        rec = {k: [] for k in ("torques", "qpos", "qvel", "sensordata")}
+        qvel_start = eng.qvel.clone() if self.record_substeps else None
         for _ in range(self.cfg.decimation):
             if self.actuator is not None:
                 eng.ctrl[:] = self.actuator.torque(target, eng.qpos[:, 7:], eng.qvel[:, 6:])
             unstable |= eng.step(1).to(self.sim_device)
             if self.record_substeps:
-                new = eng.qvel.clone()
                 rec["torques"].append(eng.actuator_force.clone())
-                rec["joint_acc"].append((new[:, 6:] - qv[:, 6:]) / h)  # eq. (20) at the simulation step
-                rec["base_lin_acc"].append((new[:, :3] - qv[:, :3]) / h)  # world-frame base acceleration
                 rec["qpos"].append(eng.qpos.clone())
-                rec["qvel"].append(new)
+                rec["qvel"].append(eng.qvel.clone())
                 rec["sensordata"].append(eng.sensordata.clone())
-                qv = new
         if not self.record_substeps:
             return unstable, None
-        return unstable, dict({k: torch.stack(v, 1) for k, v in rec.items()}, dt=h)
+        return unstable, dict({k: torch.stack(v, 1) for k, v in rec.items()}, qvel_start=qvel_start, dt=h)
 
     def _state(self, ids: torch.Tensor | None = None) -> task.State:
         """A `task.State` of every robot, or of the robots `ids` (then every field holds their rows)."""
@@ -377,22 +374,20 @@ class AnymalEnv:
         return obs
 
     # ------------------------------------------------------------------ info
-    def _info(self, st: task.State, terms, time_outs, unstable, substeps) -> dict:
+    def _info(self, st: task.State, time_outs, unstable, substeps) -> dict:
+        """What the callers read: time-outs, the base velocities and pitch (evaluation), instability, the
+        terrain level (training), every physics substep when recorded (evaluation, gait)."""
         self.unstable_count += int(unstable.sum())
         o = self._out
         info = dict(
             time_outs=o(time_outs),
-            reward_terms={k: o(v) for k, v in terms.items()},
-            torques=o(st.torques), joint_vel=o(st.dof_vel),
-            joint_acc=o((st.dof_vel - self.last_dof_vel) / self.dt),
-            base_lin_vel=o(st.lin_vel), base_ang_vel=o(st.ang_vel),
-            base_lin_acc=o((st.extra["base_vel_w"] - self.last_base_vel) / self.dt),
-            base_pitch=o(st.extra["pitch"]), base_roll=o(st.extra["roll"]),
+            base_lin_vel=o(st.lin_vel), base_ang_vel=o(st.ang_vel), base_pitch=o(st.extra["pitch"]),
             unstable=int(unstable.sum()), unstable_total=self.unstable_count,
             terrain_level=float(self.levels.double().mean()),
         )
-        if substeps is not None:
-            info["substeps"] = {k: (o(v) if torch.is_tensor(v) else v) for k, v in substeps.items()}
+        if substeps is not None:  # the velocities at full precision, so that accelerations difference exactly
+            info["substeps"] = {k: (v if not torch.is_tensor(v) else v.to(self.device, copy=True)
+                                    if k in ("qvel", "qvel_start") else o(v)) for k, v in substeps.items()}
         return info
 
     def _finish_episodes(self, ids: torch.Tensor, st: task.State) -> dict:
@@ -406,7 +401,7 @@ class AnymalEnv:
         return ep
 
     # ------------------------------------------------------------------ state
-    _TENSORS = ("levels", "origins", "commands", "actions", "last_actions", "last_dof_vel", "last_base_vel",
+    _TENSORS = ("levels", "origins", "commands", "actions", "last_actions", "last_dof_vel",
                 "feet_air_time", "last_contacts", "episode_length", "episode_return")
 
     def state_dict(self) -> dict:

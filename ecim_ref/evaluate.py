@@ -46,7 +46,7 @@ EVAL_SEED = 20261214
 variant and seed, so every evaluation of every run walks the same tiles."""
 
 SUBSTEP_KEYS = ("torques", "joint_acc", "base_lin_acc")
-"""Recorded at every physics substep (eqs. (20), (24), (25) at the simulation step)."""
+"""Series at every physics substep (eqs. (25), (20), (24) at the simulation step)."""
 
 
 def rollout(policy, terrain: str, commands, seconds: float, seed: int, nthread: int = 2,
@@ -81,8 +81,13 @@ def rollout(policy, terrain: str, commands, seconds: float, seed: int, nthread: 
             obs, rew, done, info = env.step(policy(obs))
             for k in per_step:
                 series[k].append(info[k].cpu().numpy())
-            for k in SUBSTEP_KEYS:  # [N, D, ...] -> D rows of [N, ...]
-                series[k].extend(np.moveaxis(info["substeps"][k].cpu().numpy(), 1, 0))
+            sub = info["substeps"]  # [N, D, ...]
+            v = np.moveaxis(np.concatenate([sub["qvel_start"][:, None].cpu().numpy(), sub["qvel"].cpu().numpy()], 1),
+                            1, 0)  # the D + 1 velocities [D + 1, N, nv] around the step's D substeps
+            series["torques"].extend(np.moveaxis(sub["torques"].cpu().numpy(), 1, 0))  # D rows of [N, 12]
+            # eqs. (20) and (24) from the float64 velocities, kept as float32 like every other series
+            series["joint_acc"].extend(metrics.joint_acceleration(v[..., 6:], sub["dt"]).astype(np.float32))
+            series["base_lin_acc"].extend(metrics.base_acceleration(v[..., :3], sub["dt"]).astype(np.float32))
             series["reward"].append(rew.cpu().numpy())
             lin, ang = info["base_lin_vel"].cpu().numpy(), info["base_ang_vel"].cpu().numpy()
             v_err.append(np.linalg.norm(lin[:, :2] - commands[:, :2], axis=1))

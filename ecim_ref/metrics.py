@@ -104,6 +104,15 @@ def joint_acceleration(qdot, dt: float) -> np.ndarray:
     return (v[1:] - v[:-1]) / dt  # a_t = (qdot_t - qdot_{t-1}) / dt
 
 
+def base_acceleration(v, dt: float) -> np.ndarray:
+    """The base's kinematic linear acceleration that eq. (24) takes the RMS of, by finite
+    difference of its world-frame velocities v [T, ..., 3]; returns [T-1, ..., 3]."""
+    x = _arr(v)
+    if dt <= 0:
+        raise ValueError("dt must be positive")
+    return (x[1:] - x[:-1]) / dt  # a_t = (v_t - v_{t-1}) / dt
+
+
 def _rms_over_time_and_components(x: np.ndarray) -> np.ndarray | float:
     # sqrt( 1/(T*J) sum_t sum_j x_tj^2 ): mean over axis 0 and the last axis
     return np.sqrt(np.mean(x ** 2, axis=(0, x.ndim - 1)))
@@ -253,7 +262,7 @@ def summarize_episode(info_arrays: dict, dt: float, torque_limit: float = TORQUE
 
 __all__ = [
     "TORQUE_LIMIT", "GRAVITY", "PAPER_COMPARABLE", "episode_reward",
-    "angular_velocity_loss", "joint_acceleration", "joint_acc_rms",
+    "angular_velocity_loss", "joint_acceleration", "base_acceleration", "joint_acc_rms",
     "torque_rms", "pitch_rms", "acc_rms", "normalised_torque", "normalised_acc",
     "steps_to_r_star", "r_star_from_finals", "attribution_gain",
     "cross_terrain_std", "summarize_episode",

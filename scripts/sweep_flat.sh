@@ -3,7 +3,7 @@
 # with the evidence set's network; every stage is a resumable `python -m ecim_ref sweep`.
 #   bash scripts/sweep_flat.sh OUT [STAGE ...]     (default: every stage, in order)
 # Stages: aecpom (beta_max around the default, above PPO's 0.01 included), stall (the first
-# default intrinsic weights, ten times today's, at beta_max 0.01 and 0.02), ppo (PPO's own entropy
+# default intrinsic weights, ten times the defaults, at beta_max 0.01 and 0.02), ppo (PPO's own entropy
 # coefficient, the same tuning effort), imdeem (the intrinsic weights, scaled together), mcrf
 # (the smoothness weights, scaled together). The search is coordinate-wise: imdeem and mcrf run at
 # stage aecpom's winner, beta_max 0.005 (BEST), so each stage's base point is aecpom's 0.005 run.

@@ -85,11 +85,10 @@ def test_observation_and_action_shapes_and_dtypes():
     obs, r, d, info = env.step(_zeros(4))
     assert r.shape == d.shape == info["time_outs"].shape == (4,)
     assert info["next_obs"].shape == (4, 235)
-    for k in ("torques", "joint_vel", "joint_acc"):
-        assert info[k].shape == (4, 12)
-    assert info["base_ang_vel"].shape == info["base_lin_acc"].shape == info["base_lin_vel"].shape == (4, 3)
-    assert info["base_pitch"].shape == info["base_roll"].shape == (4,)
-    assert set(info["reward_terms"]) >= {"tracking_lin_vel", "torques", "action_rate", "feet_air_time"}
+    assert info["base_ang_vel"].shape == info["base_lin_vel"].shape == (4, 3) and info["base_pitch"].shape == (4,)
+    # the step builds only what a caller reads
+    assert set(info) - {"episode"} == {"time_outs", "base_lin_vel", "base_ang_vel", "base_pitch", "unstable",
+                                       "unstable_total", "terrain_level", "next_obs"}, set(info)  # episode: at ends
     with pytest.raises(ValueError, match="shape"):
         env.step(torch.zeros(4, 11))
 
@@ -330,5 +329,9 @@ def test_substep_recording_keeps_the_physics_and_differences_at_the_sim_step():
         assert sub["torques"].shape == (2, cfg.decimation, 12) and sub["dt"] == cfg.sim_dt
         assert sub["qpos"].shape == (2, cfg.decimation, rec.model.nq)
         assert torch.equal(sub["qpos"][:, -1], rec.engine.qpos.float())  # the last substep is the step's end
-        dv = (sub["joint_acc"].double() * cfg.sim_dt).sum(1)  # sum_k a_k h = qdot_end - qdot_start
-        assert torch.allclose(dv, rec.engine.qvel[:, 6:] - v0, atol=1e-3)
+        assert torch.equal(sub["qvel_start"][:, 6:], v0) and torch.equal(sub["qvel"][:, -1], rec.engine.qvel)
+        from ecim_ref import metrics
+        v = torch.cat([sub["qvel_start"][:, None], sub["qvel"]], 1).numpy().swapaxes(0, 1)
+        a = metrics.joint_acceleration(v[..., 6:], sub["dt"])  # eq. (20) at the simulation step
+        assert a.shape == (cfg.decimation, 2, 12)
+        assert np.allclose(a.sum(0) * cfg.sim_dt, (rec.engine.qvel[:, 6:] - v0).numpy(), atol=1e-9)
