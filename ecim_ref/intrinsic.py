@@ -17,7 +17,8 @@ Key equations
 What the paper leaves open and what we chose
 --------------------------------------------
 * ICM (Pathak et al. 2017) with continuous actions: g regresses a_t (MSE);
-  loss (1 - beta) L_inv + beta L_fwd, beta = 0.2; L_fwd = 0.5 mean((f -
+  loss (1 - w_F) L_inv + w_F L_fwd, Pathak's forward-loss weight w_F
+  (`forward_weight`, his beta; not AECPOM's beta_t) = 0.2; L_fwd = 0.5 mean((f -
   phi(s'))^2) with phi(s') detached.  Done steps: the training loop stores
   the true terminal state as s_{t+1}, so on a done step eq. (11) would
   measure the surprise of the transition into a fall, the most surprising
@@ -201,11 +202,11 @@ class _Learned(_Keyed):
 class ICM(_Learned):
     """Intrinsic Curiosity Module, eq. (11); owns its Adam optimiser."""
 
-    KEYS = ("beta", "eta_icm")
+    KEYS = ("forward_weight", "eta_icm")
 
     def __init__(self, state_dim: int, act_dim: int, feature_dim: int = 64, hidden: int = 128,
-                 beta: float = 0.2, eta_icm: float = 0.002, lr: float = 1e-3):
-        self.beta, self.eta_icm = float(beta), float(eta_icm)
+                 forward_weight: float = 0.2, eta_icm: float = 0.002, lr: float = 1e-3):
+        self.forward_weight, self.eta_icm = float(forward_weight), float(eta_icm)
         self.nets = nn.ModuleDict({"phi": _mlp(state_dim, hidden, feature_dim),
                                    "fwd": _mlp(feature_dim + act_dim, hidden, feature_dim),
                                    "inv": _mlp(2 * feature_dim, hidden, act_dim)})
@@ -220,7 +221,8 @@ class ICM(_Learned):
 
     def combined(self, L_inv: torch.Tensor, L_fwd: torch.Tensor) -> torch.Tensor:
         """The ICM loss from its two parts."""
-        return (1 - self.beta) * L_inv + self.beta * L_fwd  # (1 - beta) L_I + beta L_F
+        w_F = self.forward_weight
+        return (1 - w_F) * L_inv + w_F * L_fwd  # (1 - w_F) L_I + w_F L_F
 
     def loss(self, s, a, s_next) -> torch.Tensor:
         return self.combined(*self.losses(s, a, s_next))
@@ -248,7 +250,7 @@ class ICM(_Learned):
 
     def update(self, s, a, s_next, num_steps: int = 8, batch_size: int = 4096, generator=0,
                valid: torch.Tensor | None = None) -> dict:
-        """num_steps Adam steps on (1 - beta) L_inv + beta L_fwd; `valid` drops pairs across resets."""
+        """num_steps Adam steps on (1 - w_F) L_inv + w_F L_fwd; `valid` drops pairs across resets."""
         D = s.shape[-1]
         s, a, s_next = s.reshape(-1, D), a.reshape(-1, a.shape[-1]), s_next.reshape(-1, D)
         if valid is not None:

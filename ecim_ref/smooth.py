@@ -135,7 +135,7 @@ class MCRF:
     """
 
     def __init__(self, lambda_T: float = 0.003, lambda_S: float = 0.015, sigma: float = 0.05,
-                 subsample: float = 1.0):
+                 subsample: float = 0.25):
         if sigma < 0 or lambda_T < 0 or lambda_S < 0:
             raise ValueError("lambda_T, lambda_S and sigma must be non-negative")
         if not 0.0 < subsample <= 1.0:

@@ -117,7 +117,7 @@ def test_icm_forward_error_falls_with_training():
 
 def test_icm_forward_loss_detaches_target_features():
     torch.manual_seed(0)
-    icm = ICM(4, 2, feature_dim=8, hidden=16, beta=1.0)  # forward loss only
+    icm = ICM(4, 2, feature_dim=8, hidden=16, forward_weight=1.0)  # forward loss only
     s, a, s2 = torch.randn(10, 4), torch.randn(10, 2), torch.randn(10, 4)
     phi = list(icm.nets["phi"].parameters())
     _, L_fwd = icm.losses(s, a, s2)

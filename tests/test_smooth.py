@@ -122,7 +122,7 @@ def test_eq10_weighted_sum_and_mcrf():
     mu, W, _ = linear_policy()
     s, s2 = batch(B=10)
     valid = torch.arange(10) % 3 != 0
-    m = MCRF(lambda_T=0.5, lambda_S=3.0, sigma=0.2)
+    m = MCRF(lambda_T=0.5, lambda_S=3.0, sigma=0.2, subsample=1.0)  # the whole batch
     loss, logs = m(mu, {"obs": s, "next_obs": s2, "pair_valid": valid}, torch.Generator().manual_seed(4))
     L_T = temporal_loss(mu, s, s2, valid).item()
     L_S = spatial_loss(mu, s, 0.2, torch.Generator().manual_seed(4)).item()
@@ -136,7 +136,8 @@ def test_eq10_weighted_sum_and_mcrf():
     loss0, logs0 = off(mu, {"obs": s, "next_obs": s2, "pair_valid": valid}, 0)
     assert loss0.item() == 0.0 and loss0.requires_grad and logs0 == {"L_T": 0.0, "L_S": 0.0}
     e = ECIMConfig()  # the module's own defaults follow the training defaults
-    assert MCRF().state_dict() == {"lambda_T": e.lambda_T, "lambda_S": e.lambda_S, "sigma": e.sigma, "subsample": 1.0}
+    assert MCRF().state_dict() == {"lambda_T": e.lambda_T, "lambda_S": e.lambda_S, "sigma": e.sigma,
+                                    "subsample": e.mcrf_subsample}
     assert (e.lambda_T, e.lambda_S) == (0.003, 0.015)
 
 
