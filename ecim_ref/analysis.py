@@ -261,7 +261,7 @@ def _stack(ms, i):
 
 def stat_diff(ms):
     """mean over terrains of (variant 0 - variant 1): a paired difference on one terrain, AG (eq. (26)) on many."""
-    return np.mean(_stack(ms, 0) - _stack(ms, 1), axis=-1)
+    return M.attribution_gain(_stack(ms, 0), _stack(ms, 1), axis=-1)  # (1/E) sum_e (M_0,e - M_1,e)
 
 
 def stat_pct(ms):
@@ -280,12 +280,12 @@ def stat_pct_of_means(ms):
 
 def stat_std_diff(ms):
     """Std over terrains (ddof 0, Table 9) of v0 minus that of v1."""
-    return np.std(_stack(ms, 0), axis=-1) - np.std(_stack(ms, 1), axis=-1)
+    return M.cross_terrain_std(_stack(ms, 0), axis=-1) - M.cross_terrain_std(_stack(ms, 1), axis=-1)
 
 
 def stat_std(ms):
     """Std over terrains (ddof 0) of variant 0 (Table 9)."""
-    return np.std(_stack(ms, 0), axis=-1)
+    return M.cross_terrain_std(_stack(ms, 0), axis=-1)
 
 
 SIGNS = {stat_diff: (1, -1), stat_pct: (1, -1), stat_pct_of_means: (1, -1), stat_std_diff: (0, 0), stat_std: (0,)}
