@@ -296,13 +296,9 @@ def build_parser(argv=None) -> argparse.ArgumentParser:
 
 
 def _user_errors() -> tuple:
-    """The exceptions that mean bad input: one line, exit 2. CheckpointError only
-    if train.py was imported (it cannot have been raised otherwise)."""
-    errs = [ValueError, FileNotFoundError, PermissionError, IsADirectoryError, NotADirectoryError]
-    train = sys.modules.get("ecim_ref.train")
-    if train is not None and hasattr(train, "CheckpointError"):
-        errs.append(train.CheckpointError)
-    return tuple(errs)
+    """The exceptions that mean bad input: one line, exit 2."""
+    from .run_folder import CheckpointError  # light: no torch
+    return (ValueError, FileNotFoundError, PermissionError, IsADirectoryError, NotADirectoryError, CheckpointError)
 
 
 def main(argv=None) -> int:

@@ -35,7 +35,7 @@ from .config import EVAL_OFF, EnvConfig
 from .env import AnymalEnv
 from .task import NUM_ACTIONS, NUM_OBS
 from .ppo import ActorCritic
-from .train import load_checkpoint
+from .run_folder import load_checkpoint
 
 DEFAULT_COMMANDS = ((1.0, 0.0, 0.0), (0.5, 0.0, 0.0), (0.0, 0.0, 1.0), (-0.5, 0.0, 0.0),
                     (0.0, 0.5, 0.0), (0.7, 0.0, -0.5), (0.3, -0.3, 0.0), (0.0, 0.0, -1.0))

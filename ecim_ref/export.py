@@ -175,7 +175,7 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
 
 def run(args) -> int:
     """The `export` subcommand: 0 on success, 2 on bad input."""
-    from .train import CheckpointError
+    from .run_folder import CheckpointError
     try:
         out, js = export_policy(args.checkpoint, args.format, args.out)
     except (ValueError, CheckpointError, FileNotFoundError, PermissionError) as e:

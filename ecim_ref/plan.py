@@ -147,7 +147,8 @@ def _diff(a: dict, b: dict, prefix="") -> list[str]:
 
 def refresh_status(run: PlannedRun) -> PlannedRun:
     """Set run.done and run.status from its folder; ValueError if it holds another configuration."""
-    cfg_path, metrics = run.out / "config.json", run.out / "metrics.csv"
+    from .run_folder import CHECKPOINT, CONFIG, logged_iterations
+    cfg_path = run.out / CONFIG
     run.done, run.status = 0, "new"
     if not cfg_path.is_file():
         return run
@@ -159,11 +160,9 @@ def refresh_status(run: PlannedRun) -> PlannedRun:
     if diff:
         raise ValueError(f"{run.out} holds a run with another configuration (differs in {', '.join(diff[:4])}"
                          f"{', ...' if len(diff) > 4 else ''}); use another --out or remove that folder")
-    if metrics.is_file():
-        with open(metrics) as f:
-            run.done = max(0, sum(1 for line in f if line.strip()) - 1)
+    run.done = logged_iterations(run.out)
     iters = run.cfg.resolved_budget().iterations
-    run.status = "finished" if run.done == iters else "partial" if run.done or (run.out / "checkpoint.pt").is_file() \
+    run.status = "finished" if run.done == iters else "partial" if run.done or (run.out / CHECKPOINT).is_file() \
         else "new"
     return run
 

@@ -119,7 +119,7 @@ def run(args) -> int:
               file=sys.stderr)
         print(GL_HINT, file=sys.stderr)
         return 3
-    from .train import CheckpointError
+    from .run_folder import CheckpointError
     try:
         r = play(args)
     except video.GLBackendMissing as e:

@@ -267,17 +267,15 @@ def main(argv=None) -> int:
                        "resumably, then write the report; --quick serves the committed evidence instead.")
     add_arguments(p)
     args = p.parse_args(sys.argv[1:] if argv is None else argv)
-    errors = [ValueError, FileNotFoundError, PermissionError, IsADirectoryError, NotADirectoryError]
+    from .run_folder import CheckpointError
+    errors = (ValueError, FileNotFoundError, PermissionError, IsADirectoryError, NotADirectoryError, CheckpointError)
     try:
         return run(args)
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
     except Exception as e:
-        train = sys.modules.get("ecim_ref.train")
-        if train is not None:
-            errors.append(train.CheckpointError)
-        if not isinstance(e, tuple(errors)):
+        if not isinstance(e, errors):
             raise
         print(f"error: {str(e).splitlines()[0] if str(e) else type(e).__name__}", file=sys.stderr)
         return 2

@@ -112,7 +112,8 @@ def provenance(run_dir: Path, k: int = CHECK_ITERATIONS) -> tuple[dict, float]:
     """(row, seconds): re-run the first k iterations of the run in run_dir (from its config.json) in a
     temporary folder and compare its metrics.csv rows with the committed ones (`compare_rows`)."""
     from .evaluate import make_evaluator
-    from .train import code_version, train
+    from .run_folder import code_version
+    from .train import train
     run_dir = Path(run_dir)
     committed = read_csv(run_dir / "metrics.csv")
     k = min(int(k), len(committed))
@@ -160,7 +161,7 @@ def fresh_evaluation(run_dir: Path, eval_seed: int = FRESH_EVAL_SEED) -> tuple[d
     import torch
 
     from .evaluate import EVAL_SEED, evaluate_policy, load_policy
-    from .train import POLICY, load_checkpoint
+    from .run_folder import POLICY, load_checkpoint
     if eval_seed == EVAL_SEED:
         raise ValueError(f"--eval-seed {eval_seed} is the periodic evaluations' seed; give another")
     run_dir = Path(run_dir)
@@ -193,7 +194,7 @@ def gait_rows(plan, echo=print) -> tuple[list[dict], dict]:
     physics step on its terrain's easiest row) as gait.summary rows, and the contact diagram (2 s) of each
     variant's first seed per terrain: {file name: PNG bytes}."""
     from . import gait
-    from .train import POLICY
+    from .run_folder import POLICY
     rows, diagrams = [], {}
     for r in plan:
         if not (r.out / POLICY).is_file():
@@ -229,7 +230,7 @@ def serve(plan, out=None, check_iterations: int = CHECK_ITERATIONS, eval_seed: i
     from .evaluate import EVAL_SEED
     from .report import build_report, provenance_line
     from .report_runs import load_runs
-    from .train import POLICY, machine
+    from .run_folder import POLICY, machine
     t_start = time.perf_counter()
     evidence = plan[0].out.parents[3]
     out = Path(out) if out is not None else Path("results") / "quick"

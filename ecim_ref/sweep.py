@@ -157,10 +157,8 @@ def _check_folder(cfg: C.TrainConfig, run_dir: Path) -> None:
 
 def finished(cfg: C.TrainConfig, run_dir: Path) -> bool:
     """Whether run_dir holds the whole run: its final policy and every iteration's metrics row."""
-    metrics = run_dir / "metrics.csv"
-    if not ((run_dir / "policy.pt").is_file() and metrics.is_file()):
-        return False
-    return len(metrics.read_text().splitlines()) - 1 >= cfg.resolved_budget().iterations
+    from .run_folder import is_finished
+    return is_finished(run_dir, cfg.resolved_budget().iterations)
 
 
 def run_sweep(args) -> list[dict]:

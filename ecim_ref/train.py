@@ -11,7 +11,7 @@ One iteration, as data:
     objective.after_update(storage)         train ICM / RND, update counts
     one row of metrics.csv (deterministic) and one of timing.csv (wall clock)
 
-Determinism (../shared/DESIGN.md): one root seed; the env, policy sampling,
+Determinism (README, Determinism): one root seed; the env, policy sampling,
 minibatch shuffles and the objective's own randomness each draw from their
 own generator derived from it; torch's thread count is fixed. Checkpoints hold
 every RNG state, the whole simulation state and the log position, so an
@@ -24,8 +24,6 @@ from __future__ import annotations
 import dataclasses
 import io
 import json
-import platform
-import subprocess
 import time
 from pathlib import Path
 
@@ -39,67 +37,14 @@ from .files import atomic_write_bytes, atomic_write_text, write_csv
 from .env import AnymalEnv
 from .task import NUM_ACTIONS, NUM_OBS
 from .ppo import ActorCritic, RolloutStorage, explained_variance, ppo_update
-
-CHECKPOINT = "checkpoint.pt"
-METRICS = "metrics.csv"
-TIMING = "timing.csv"
-CONFIG = "config.json"
-EVAL = "eval.csv"
-POLICY = "policy.pt"
-
-
-def machine() -> dict:
-    """The CPU model and the library versions a run's bits depend on: the same commit and seed
-    give the same bits only on the same CPU type and library builds (README, Determinism)."""
-    import mujoco
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return {"cpu": cpu, "arch": platform.machine(), "python": platform.python_version(),
-            "numpy": np.__version__, "torch": torch.__version__, "mujoco": mujoco.__version__}
-
-
-def code_version() -> dict:
-    """The git commit of the code that runs, whether its tracked files differ from it (None
-    outside a git checkout), and the machine() it runs on; recorded in every run's config.json."""
-    root = Path(__file__).resolve().parents[1]
-    out = {"commit": None, "dirty": None}
-    try:
-        run = lambda *a: subprocess.run(["git", *a], cwd=root, capture_output=True, text=True, timeout=10)  # noqa: E731
-        head = run("rev-parse", "HEAD")
-        if head.returncode == 0:
-            dirty = run("status", "--porcelain", "--untracked-files=no", "--", "ecim_ref", "anymal").stdout.strip()
-            out = {"commit": head.stdout.strip(), "dirty": bool(dirty)}
-    except (OSError, subprocess.SubprocessError):
-        pass
-    return {**out, "machine": machine()}
-
-
-class CheckpointError(RuntimeError):
-    """A checkpoint that is missing, unreadable or from another configuration."""
-
+from .run_folder import (CHECKPOINT, CONFIG, EVAL, METRICS, POLICY, TIMING, CheckpointError, code_version,
+                         is_finished, load_checkpoint, logged_iterations)
 
 def seeds(root: int) -> dict:
     """Independent seeds for each random stream, derived from the root seed."""
     names = ("env", "init", "act", "minibatch", "objective", "eval")
     children = np.random.SeedSequence(root).spawn(len(names))
     return {n: int(c.generate_state(1, dtype=np.uint32)[0]) for n, c in zip(names, children)}
-
-
-def load_checkpoint(path: Path) -> dict:
-    """A checkpoint's contents, or CheckpointError with a one-line reason."""
-    path = Path(path)
-    if not path.is_file():
-        raise CheckpointError(f"no checkpoint at {path}")
-    try:
-        return torch.load(path, map_location="cpu", weights_only=False)
-    except Exception as e:  # torch raises many kinds for a damaged file
-        raise CheckpointError(f"cannot read checkpoint {path}: {type(e).__name__}: {str(e).splitlines()[0][:120]}")
 
 
 class Trainer:
@@ -264,12 +209,11 @@ def _finished_without_checkpoint(cfg: C.TrainConfig, out: Path):
     afresh); a Trainer standing at the end if OUT holds the whole run as committed (slim
     policy.pt, every metrics row, this configuration), so nothing is trained or overwritten;
     CheckpointError if OUT holds iterations that cannot be resumed."""
-    metrics = out / METRICS
-    rows = len(metrics.read_text().splitlines()) - 1 if metrics.is_file() else 0
+    rows = logged_iterations(out)
     if rows <= 0:
         return None
     b = cfg.resolved_budget()
-    if not ((out / POLICY).is_file() and rows >= b.iterations):
+    if not is_finished(out, b.iterations):
         raise CheckpointError(f"{out} holds {rows} logged iterations but no {CHECKPOINT}; refusing to overwrite "
                               "them (restore the checkpoint, or remove the folder to start again)")
     from .settings import load_config

@@ -10,7 +10,8 @@ import torch
 
 from ecim_ref import config as C
 from ecim_ref.evaluate import make_evaluator
-from ecim_ref.train import CHECKPOINT, METRICS, CheckpointError, load_checkpoint, train
+from ecim_ref.run_folder import CHECKPOINT, METRICS, CheckpointError, load_checkpoint
+from ecim_ref.train import train
 
 pytestmark = pytest.mark.mujoco
 
@@ -94,7 +95,7 @@ def test_config_records_the_machine_and_library_versions(tmp_path):
 def test_resume_of_a_committed_run_without_checkpoint_trains_nothing(tmp_path):
     """A committed run keeps its slim policy, not its checkpoint: `train --resume` (the --plan
     commands) must leave it as it is, and must refuse to overwrite a partial run's logs."""
-    from ecim_ref.train import POLICY
+    from ecim_ref.run_folder import POLICY
     run = tmp_path / "run"
     train(_cfg("ppo", "flat"), run, progress=False)
     (run / CHECKPOINT).unlink()
@@ -178,7 +179,7 @@ def test_cli_train_then_evaluate(tmp_path):
 
 def test_a_finished_run_writes_a_slim_policy_that_acts_as_its_checkpoint(tmp_path):
     from ecim_ref.evaluate import load_policy
-    from ecim_ref.train import POLICY
+    from ecim_ref.run_folder import POLICY
     out = tmp_path / "run"
     train(_cfg(), out, progress=False)
     slim, ck = load_checkpoint(out / POLICY), load_checkpoint(out / CHECKPOINT)

@@ -1,0 +1,86 @@
+"""One run's folder: its file names, its checkpoint, whether it is finished, and where its bits came from.
+
+Not part of the paper. A run folder OUT holds config.json (the configuration and the code version),
+metrics.csv (one deterministic row per iteration), timing.csv (wall clock), eval.csv (the periodic
+evaluations), checkpoint.pt (everything a bit-exact resume needs) and, once finished, policy.pt (the
+slim final policy). Training (train.py), the plans (plan.py), the sweep, evaluation, serving, playing,
+gait and export all read a folder through this module, so none of them needs the training loop.
+Importing it imports neither torch nor mujoco; `load_checkpoint` and `machine` import them when called.
+"""
+
+from __future__ import annotations
+
+import platform
+import subprocess
+from pathlib import Path
+
+CHECKPOINT = "checkpoint.pt"
+METRICS = "metrics.csv"
+TIMING = "timing.csv"
+CONFIG = "config.json"
+EVAL = "eval.csv"
+POLICY = "policy.pt"
+
+
+class CheckpointError(RuntimeError):
+    """A checkpoint that is missing, unreadable or from another configuration."""
+
+
+def load_checkpoint(path: Path) -> dict:
+    """A checkpoint's (or slim policy's) contents, or CheckpointError with a one-line reason."""
+    import torch
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"no checkpoint at {path}")
+    try:
+        return torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as e:  # torch raises many kinds for a damaged file
+        raise CheckpointError(f"cannot read checkpoint {path}: {type(e).__name__}: {str(e).splitlines()[0][:120]}")
+
+
+def logged_iterations(out: Path) -> int:
+    """How many iterations OUT/metrics.csv has rows for (0 without the file)."""
+    metrics = Path(out) / METRICS
+    if not metrics.is_file():
+        return 0
+    with open(metrics) as f:
+        return max(0, sum(1 for line in f if line.strip()) - 1)
+
+
+def is_finished(out: Path, iterations: int) -> bool:
+    """Whether OUT holds a whole run of `iterations`: its final policy and every iteration's metrics row."""
+    return (Path(out) / POLICY).is_file() and logged_iterations(out) >= iterations
+
+
+def machine() -> dict:
+    """The CPU model and the library versions a run's bits depend on: the same commit and seed
+    give the same bits only on the same CPU type and library builds (README, Determinism)."""
+    import mujoco
+    import numpy as np
+    import torch
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"cpu": cpu, "arch": platform.machine(), "python": platform.python_version(),
+            "numpy": np.__version__, "torch": torch.__version__, "mujoco": mujoco.__version__}
+
+
+def code_version() -> dict:
+    """The git commit of the code that runs, whether its tracked files differ from it (None
+    outside a git checkout), and the machine() it runs on; recorded in every run's config.json."""
+    root = Path(__file__).resolve().parents[1]
+    out = {"commit": None, "dirty": None}
+    try:
+        run = lambda *a: subprocess.run(["git", *a], cwd=root, capture_output=True, text=True, timeout=10)  # noqa: E731
+        head = run("rev-parse", "HEAD")
+        if head.returncode == 0:
+            dirty = run("status", "--porcelain", "--untracked-files=no", "--", "ecim_ref", "anymal").stdout.strip()
+            out = {"commit": head.stdout.strip(), "dirty": bool(dirty)}
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return {**out, "machine": machine()}
