@@ -13,4 +13,4 @@
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 source "$ROOT/scripts/setup_venv.sh"
-exec "$ECIM_PY" -c "import sys; from ecim_ref.reproduce import main; sys.exit(main())" "$@"
+exec "$ECIM_PY" -c "import sys; from ecim_ref.evidence.reproduce import main; sys.exit(main())" "$@"

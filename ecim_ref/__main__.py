@@ -48,7 +48,7 @@ class Train:
         from .train import train
         ev = None if args.no_eval else make_evaluator(args.out)
         if args.video_every:
-            from .video import video_evaluator
+            from .media.video import video_evaluator
             ev = video_evaluator(ev, args.video_every)
         tr = train(cfg, args.out, resume=args.resume, progress=not args.no_progress, evaluator=ev)
         print(f"done: {tr.iteration} iterations, {tr.env_steps} env steps -> {args.out}")
@@ -119,7 +119,7 @@ class Bench:
 
     @staticmethod
     def run(args) -> int:
-        from . import bench
+        from .tools import bench
         from .engine import resolve_engine
         engine = resolve_engine(args.engine, args.device)
         if args.what in ("actuator", "robust"):
@@ -154,7 +154,7 @@ class Bench:
     @staticmethod
     def run_plant(args) -> int:
         """bench actuator | robust: the plant's figures (bench.bench_actuator, bench.bench_robustness)."""
-        from . import bench
+        from .tools import bench
         from .config import TrainConfig
         from .settings import apply_overrides, validate
         if args.what == "actuator":
@@ -195,7 +195,7 @@ class Audit:
 
     @staticmethod
     def run(args) -> int:
-        from .paper_audit import main as audit_main
+        from .evidence.paper_audit import main as audit_main
         return audit_main(["--out", str(args.out)] if args.out else [])
 
 
@@ -210,7 +210,7 @@ class Plot:
 
     @staticmethod
     def run(args) -> int:
-        from .plot import plot_run
+        from .evidence.plot import plot_run
         print(f"wrote {plot_run(args.run_dir, args.out, args.title)}")
         return 0
 
@@ -232,7 +232,7 @@ class Report:
 
     @staticmethod
     def run(args) -> int:
-        from .report import build_report
+        from .evidence.report import build_report
         results = args.results[0] if len(args.results) == 1 else args.results
         print(build_report(results, args.out, args.r_star_fraction, args.final_fraction, args.window or None,
                            finished_only=args.finished_only))
@@ -244,13 +244,13 @@ COMMANDS = {
     "evaluate": (Evaluate, "run a checkpoint's deterministic policy"),
     "bench": (Bench, "benchmarks that print their figures"),
     "audit": (Audit, "recompute the paper's derived numbers from its own tables"),
-    "sweep": ("ecim_ref.sweep", "grid search over configuration fields, ranked by evaluation reward (Sec. 3.4)"),
+    "sweep": ("ecim_ref.evidence.sweep", "grid search over configuration fields, ranked by evaluation reward (Sec. 3.4)"),
     "plot": (Plot, "draw one run's learning curve as a PNG"),
     "report": (Report, "the paper's Tables 2-9 and Figs. 5-9 from a results directory"),
-    "reproduce": ("ecim_ref.reproduce", "train variants x terrains x seeds, then report"),
-    "play": ("ecim_ref.play", "render a checkpoint's policy walking to a video"),
-    "export": ("ecim_ref.export", "export a checkpoint's actor (TorchScript or ONNX)"),
-    "gait": ("ecim_ref.gait", "a policy's gait in numbers: base height, stance, duty, touch-downs, slip, foot pairing"),
+    "reproduce": ("ecim_ref.evidence.reproduce", "train variants x terrains x seeds, then report"),
+    "play": ("ecim_ref.media.play", "render a checkpoint's policy walking to a video"),
+    "export": ("ecim_ref.media.export", "export a checkpoint's actor (TorchScript or ONNX)"),
+    "gait": ("ecim_ref.media.gait", "a policy's gait in numbers: base height, stance, duty, touch-downs, slip, foot pairing"),
 }
 """Every subcommand: name -> (module exposing add_arguments(parser) and run(args) -> int,
 or an adapter class above with the same two functions; one-line help)."""

@@ -12,7 +12,7 @@ import sys
 
 import numpy as np
 
-from ecim_ref import stats as S
+from ecim_ref.evidence import stats as S
 
 trials = int(sys.argv[1]) if len(sys.argv) > 1 else 400
 rng = np.random.default_rng(0)

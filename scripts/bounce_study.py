@@ -3,7 +3,7 @@
     python scripts/bounce_study.py POLICY [POLICY ...] [--seconds 6] [--out docs/plant/bounce_study]
 
 Each deterministic policy walks one robot at 1 m/s on flat ground on its own plant (6 s after 1 s of
-settling, recorded at every physics step by `ecim_ref.gait`). Per foot:
+settling, recorded at every physics step by `ecim_ref.media.gait`). Per foot:
 
 * physics steps: contact onsets per second and the share of them after gaps <= 20 ms (`gait`'s bounce);
 * the task's view: the touch sensor read once per policy step (the last physics step of each, as
@@ -29,12 +29,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ecim_ref import gait
+from ecim_ref.media import gait
 from ecim_ref.env import AnymalEnv
 from ecim_ref.evaluate import load_policy
 from ecim_ref.files import atomic_write_text
 from ecim_ref.plant import LEGS
-from ecim_ref.video import env_config_of
+from ecim_ref.media.video import env_config_of
 
 
 def foot_view(f: np.ndarray, v: np.ndarray, depth: np.ndarray, h: float, decimation: int) -> dict:

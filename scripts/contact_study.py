@@ -7,7 +7,7 @@ loads with config.PRE_PLANT) walks one robot at 1 m/s on flat ground for 6 s aft
 each candidate (`CANDIDATES`: physics step with the decimation that keeps the policy at 50 Hz, the
 feet's solref and solimp, the friction cone, noslip iterations, armature; each on top of the contact
 before, on the policy's own robot and actuator), recorded at every physics
-step by `ecim_ref.gait`. Per candidate: the median slip per stance and in the first 60 ms of a stance
+step by `ecim_ref.media.gait`. Per candidate: the median slip per stance and in the first 60 ms of a stance
 (pooled over the four feet), the largest share of a foot's contacts after gaps <= 20 ms (bounce; by the touch sensor, and by geometry: the foot within 1 mm of the ground),
 the most contacts per second of any foot, the deepest foot penetration (p95), the sink of a robot
 standing with zero actions between t = 10 s and 19.5 s (feet that creep), and the cost: policy
@@ -23,12 +23,14 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from ecim_ref import bench, gait
+from ecim_ref.tools import bench
+
+from ecim_ref.media import gait
 from ecim_ref.config import EVAL_OFF, PRE_PLANT, EnvConfig
 from ecim_ref.env import AnymalEnv
 from ecim_ref.evaluate import load_policy
 from ecim_ref.files import atomic_write_text
-from ecim_ref.video import env_config_of
+from ecim_ref.media.video import env_config_of
 
 BEFORE = "dt 5 ms, solref 0.02, pyramidal, noslip 3 (before)"
 CANDIDATES = {

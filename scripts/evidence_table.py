@@ -12,9 +12,9 @@ import math
 import sys
 from pathlib import Path
 
-from ecim_ref import analysis as A
-from ecim_ref.report import cell_text
-from ecim_ref.report_runs import load_runs
+from ecim_ref.evidence import analysis as A
+from ecim_ref.evidence.report import cell_text
+from ecim_ref.evidence.report_runs import load_runs
 
 KEYS = ("reward", "steps_to_r_star", "pitch_rms", "joint_acc_rms_si", "acc_rms_si", "torque_rms_si",
         "vel_error", "distance")

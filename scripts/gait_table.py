@@ -1,4 +1,4 @@
-"""Every final policy's gait on one terrain, in one table (`ecim_ref.gait`'s figures, summarised).
+"""Every final policy's gait on one terrain, in one table (`ecim_ref.media.gait`'s figures, summarised).
 
     python scripts/gait_table.py RESULTS [--terrain flat] [--command 1,0,0] [--level 0] [--diagrams DIR]
 
@@ -16,7 +16,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ecim_ref import gait as G
+from ecim_ref.media import gait as G
 from ecim_ref.config import VARIANTS
 from ecim_ref.files import atomic_write_bytes
 

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import torch
 
-from ecim_ref import bench
+from ecim_ref.tools import bench
 from ecim_ref import config as C
 from ecim_ref import settings as S
 from ecim_ref.env import AnymalEnv
@@ -111,7 +111,7 @@ dest = out / "ppo_flat"
 dest.mkdir(parents=True, exist_ok=True)
 for name in ("config.json", "metrics.csv", "eval.csv", "timing.csv", "policy.pt"):
     (dest / name).write_bytes((run / name).read_bytes())
-from ecim_ref.plot import plot_run
+from ecim_ref.evidence.plot import plot_run
 plot_run(dest, dest / "learning_curve.png", f"PPO, flat, {train_envs} robots, warp engine on {device}")
 ev = tr.evals[-1]
 print(f"done: {tr.iteration} iterations, {tr.env_steps:,} env steps in {sum(t['collect_s'] + t['learn_s'] for t in tr.timing):.0f} s "

@@ -14,7 +14,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ecim_ref import bench
+from ecim_ref.tools import bench
 from ecim_ref.config import VARIANTS
 
 

@@ -13,7 +13,7 @@ import math
 import sys
 from pathlib import Path
 
-from ecim_ref import sweep as SW
+from ecim_ref.evidence import sweep as SW
 
 
 def fmt(x, f="{:.3g}"):

@@ -6,7 +6,7 @@ import math
 import pytest
 import torch
 
-from ecim_ref import bench
+from ecim_ref.tools import bench
 from ecim_ref.actuator import LaggedPD, frequency_response
 from ecim_ref.config import PRE_PLANT, EnvConfig
 

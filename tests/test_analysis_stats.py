@@ -1,4 +1,4 @@
-"""ecim_ref/stats.py and the censoring rules of ecim_ref/analysis.py, by hand.
+"""ecim_ref/evidence/stats.py and the censoring rules of ecim_ref/evidence/analysis.py, by hand.
 
 The interval is estimate +- t * se with a bootstrap se; for a mean or a paired
 difference it is, up to the Monte Carlo error of se, the paired t interval
@@ -10,9 +10,9 @@ import math
 import numpy as np
 import pytest
 
-from ecim_ref import analysis as A
-from ecim_ref import stats as S
-from ecim_ref.report_runs import Run
+from ecim_ref.evidence import analysis as A
+from ecim_ref.evidence import stats as S
+from ecim_ref.evidence.report_runs import Run
 
 
 def test_t_quantile_by_hand():

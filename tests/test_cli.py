@@ -111,7 +111,7 @@ def test_bad_command_line_values_are_one_line_errors_naming_the_argument(args, f
 
 
 def test_reproduce_passes_settings_to_every_run_and_ecim_ones_to_the_ecim_variants(tmp_path):
-    from ecim_ref.plan import make_plan
+    from ecim_ref.evidence.plan import make_plan
     plan = make_plan("smoke", out=tmp_path, overrides=["env.push_robots=false", "ecim.beta_max=0.02"])
     assert {r.cfg.variant for r in plan} == {"ppo", "ecim"}
     for r in plan:

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import torch
 
-from ecim_ref import export
+from ecim_ref.media import export
 from ecim_ref.__main__ import main as cli
 from ecim_ref.evaluate import load_policy
 

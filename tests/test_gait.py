@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
-from ecim_ref import gait
+from ecim_ref.media import gait
 
 OLD_POLICY = ROOT / "evidence" / "archive" / "runs" / "ppo" / "flat" / "seed1" / "policy.pt"
 """A policy of the plant before legged_gym's robot (its config.json loads with config.PRE_PLANT)."""
@@ -65,7 +65,7 @@ def test_the_instrument_sees_the_old_plants_brace_and_bounce():
     bounces (most of its contacts after gaps of at most 20 ms), as the study of that plant measured."""
     from ecim_ref.env import AnymalEnv
     from ecim_ref.evaluate import load_policy
-    from ecim_ref.video import env_config_of
+    from ecim_ref.media.video import env_config_of
     ac, cfg = load_policy(OLD_POLICY)
     env = AnymalEnv("flat", 1, seed=0, nthread=1, cfg=env_config_of(cfg))
     (r,), C = gait.measure(ac, env, [(1.0, 0.0, 0.0)], seconds=2.0, settle=1.0)
@@ -79,7 +79,7 @@ def test_the_instrument_sees_the_old_plants_brace_and_bounce():
 
 @pytest.mark.mujoco
 def test_robustness_counts_falls_per_robot_episode_under_pushes():
-    from ecim_ref import bench
+    from ecim_ref.tools import bench
     r = bench.bench_robustness(OLD_POLICY, "flat", robots=8, seconds=2.0, push_interval_s=0.5, nthread=1)
     assert r["robot_episodes"] == pytest.approx(8 * 2.0 / 20.0) and r["max_push_vel_xy"] == 1.0
     assert 0 <= r["falls"] <= 8 and r["fall_rate"] == pytest.approx(r["falls"] / r["robot_episodes"])
@@ -89,7 +89,7 @@ def test_robustness_counts_falls_per_robot_episode_under_pushes():
 @pytest.mark.mujoco
 def test_robustness_without_pushes_repeats_from_its_seed():
     """No pushes: the commands alone, reported as such; the same seed gives the same falls and commands."""
-    from ecim_ref import bench
+    from ecim_ref.tools import bench
     a, b = (bench.bench_robustness(OLD_POLICY, "flat", robots=16, seconds=3.0, push_interval_s=None, nthread=1)
             for _ in range(2))
     assert a["max_push_vel_xy"] == 0.0 and a["push_interval_s"] is None

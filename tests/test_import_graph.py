@@ -1,28 +1,16 @@
-"""The package has no import cycle, not even through imports inside functions."""
+"""The package has no import cycle, not even through imports inside functions, and its folders are its
+layers: the reference (ecim_ref/) imports nothing of the evidence pipeline (evidence/), the media
+(media/) or the tools (tools/); only the command line (__main__) reaches into them, each command lazily."""
 
-import ast
+from imports import all_modules, imports
 
-from conftest import PACKAGE
+REFERENCE_ALGORITHM = ("ppo", "entropy", "smooth", "intrinsic", "metrics")
+"""The modules that stand alone (tests/test_standalone.py loads each by file path)."""
 
 
 def package_imports() -> dict:
     """{module: set of ecim_ref modules it imports anywhere in its file (relative or absolute)}."""
-    names = {p.stem for p in PACKAGE.glob("*.py")}
-    graph = {}
-    for path in PACKAGE.glob("*.py"):
-        deps = set()
-        for node in ast.walk(ast.parse(path.read_text())):
-            if isinstance(node, ast.ImportFrom):
-                if node.level == 1 and node.module:  # from .x import y
-                    deps.add(node.module.split(".")[0])
-                elif node.level == 1:  # from . import x, y
-                    deps.update(a.name for a in node.names)
-                elif node.module and node.module.startswith("ecim_ref."):
-                    deps.add(node.module.split(".")[1])
-            elif isinstance(node, ast.Import):
-                deps.update(a.name.split(".")[1] for a in node.names if a.name.startswith("ecim_ref."))
-        graph[path.stem] = {d for d in deps if d in names and d != path.stem}
-    return graph
+    return {name: imports(path) for name, path in all_modules().items()}
 
 
 def find_cycle(graph: dict):
@@ -53,7 +41,7 @@ def find_cycle(graph: dict):
 
 def test_no_import_cycle_in_the_package():
     graph = package_imports()
-    assert {"env", "task", "engine", "train", "report"} <= set(graph)
+    assert {"env", "task", "engine", "train", "evidence.report"} <= set(graph)
     assert "task" in graph["env"] and "engine" in graph["env"]
     cycle = find_cycle(graph)
     assert cycle is None, " -> ".join(cycle)
@@ -62,3 +50,28 @@ def test_no_import_cycle_in_the_package():
 def test_the_cycle_finder_finds_one_hidden_in_a_function():
     assert find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
     assert find_cycle({"a": {"b"}, "b": set()}) is None
+
+
+def test_the_folders_are_the_layers():
+    graph = package_imports()
+    for name, deps in graph.items():
+        if "." in name or name == "__main__":  # a subpackage module, or the command line
+            continue
+        into = sorted(d for d in deps if "." in d)
+        assert not into, f"the reference module {name} imports {into}"
+    for name in REFERENCE_ALGORITHM:
+        assert graph[name] == set(), (name, graph[name])  # standalone: nothing of the package
+    # the evidence pipeline may use the media (the report's gait table) and the reference, never the tools
+    for name, deps in graph.items():
+        if name.startswith(("evidence.", "media.")):
+            assert not any(d.startswith("tools.") for d in deps), (name, deps)
+
+
+def test_the_layering_test_sees_a_reference_module_reaching_into_a_subpackage(tmp_path, monkeypatch):
+    import imports as I
+    pkg = tmp_path / "ecim_ref"
+    (pkg / "evidence").mkdir(parents=True)
+    (pkg / "evidence" / "report.py").write_text("")
+    (pkg / "config.py").write_text("def f():\n    from .evidence import report\n")
+    monkeypatch.setattr(I, "PACKAGE", pkg)
+    assert I.imports(pkg / "config.py") == {"evidence.report"}

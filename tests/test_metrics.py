@@ -158,7 +158,7 @@ def test_summarize_episode():
 
 
 # --- against the paper's own Tables 3-9 -----------------------------------
-from ecim_ref import paper_audit as PA  # noqa: E402
+from ecim_ref.evidence import paper_audit as PA  # noqa: E402
 
 
 def _col(v, m):

@@ -1,4 +1,4 @@
-"""Tests for ecim_ref/paper_audit.py: transcription against the .tex, the
+"""Tests for ecim_ref/evidence/paper_audit.py: transcription against the .tex, the
 audit's verdicts, atomic output, and PAPER_NOTES.md's code map."""
 import ast
 import os
@@ -7,7 +7,7 @@ import re
 
 import pytest
 
-from ecim_ref import paper_audit as PA
+from ecim_ref.evidence import paper_audit as PA
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 # the paper's source (Gong et al., arXiv 2512.06486) lies in shared/paper/ beside the checkout, or where
@@ -204,7 +204,7 @@ def test_paper_notes_map():
             elif not planned:
                 assert _defined(path, name), f"{paper}: {path}:{name} not defined"
     own = [(p, n) for _, refs in rows for p, n, _ in refs
-           if p in ("ecim_ref/metrics.py", "ecim_ref/paper_audit.py")]
+           if p in ("ecim_ref/metrics.py", "ecim_ref/evidence/paper_audit.py")]
     assert own and all(_defined(p, n) for p, n in own)
 
 

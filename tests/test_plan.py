@@ -8,8 +8,8 @@ import pytest
 
 from conftest import ROOT
 from ecim_ref.__main__ import main as cli
-from ecim_ref.reproduce import main as reproduce_main
-from ecim_ref.plan import make_plan
+from ecim_ref.evidence.reproduce import main as reproduce_main
+from ecim_ref.evidence.plan import make_plan
 
 
 def _plan(capsys, *args) -> list[str]:
@@ -70,7 +70,7 @@ def test_two_planned_runs_in_two_directories_merge_into_one_report(capsys, tmp_p
 
 
 def test_the_wall_time_estimate_uses_each_terrains_calibration(tmp_path):
-    from ecim_ref.reproduce import _evals_left, estimate
+    from ecim_ref.evidence.reproduce import _evals_left, estimate
     plan = make_plan("standard", variants=["ppo", "ecim"], terrains=["flat", "rough"], seeds=1, out=tmp_path)
     flat_ppo = next(r for r in plan if r.name == "ppo/flat/seed1")
     flat_ppo.status, rough_ecim = "finished", next(r for r in plan if r.name == "ecim/rough/seed1")

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ecim_ref import play, video
+from ecim_ref.media import play, video
 
 ROOT = Path(__file__).resolve().parents[1]
 POLICY = ROOT / "evidence" / "archive" / "ppo_flat_1000" / "policy.pt"  # a committed trained policy

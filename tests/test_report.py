@@ -24,8 +24,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ecim_ref import analysis as A
-from ecim_ref import report as R
+from ecim_ref.evidence import analysis as A
+from ecim_ref.evidence import report as R
 
 ROOT = Path(__file__).resolve().parents[1]
 IT, EVERY = 40, 2
@@ -312,7 +312,7 @@ def test_terrains_may_differ_in_iterations_but_not_within_one(tmp_path):
 def test_table2_estimate_is_the_paired_one_when_seed_sets_differ(tmp_path):
     """PPO with seeds 1-3 and ECIM with 1-2 (a set still being trained): Table 2's % change is
     the paired estimate over seeds 1-2, the one its interval is about, not the means of all seeds."""
-    from ecim_ref.report_runs import load_runs
+    from ecim_ref.evidence.report_runs import load_runs
     for s in (1, 2, 3):
         write_run(tmp_path, "ppo", "flat", s)
     for s in (1, 2):

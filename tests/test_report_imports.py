@@ -3,34 +3,24 @@ neither torch nor MuJoCo, nothing of the report/plot code imports
 `ecim_ref.train`, and its modules import each other without a cycle, not
 even inside functions."""
 
-import ast
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from imports import imports
 
 ROOT = Path(__file__).resolve().parents[1]
 REPORT_SIDE = ("report", "report_claims", "report_figures", "report_runs", "analysis", "stats", "plot",
                "paper_audit", "paper_tables")
+"""Modules of ecim_ref/evidence/."""
 
 
 def _ecim_imports(name: str) -> set:
-    """The ecim_ref modules that ecim_ref/<name>.py imports anywhere (top level or inside functions)."""
-    tree = ast.parse((ROOT / "ecim_ref" / f"{name}.py").read_text())
-    out = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.ImportFrom):
-            mod = node.module or ""
-            if node.level == 1:  # from . import x / from .x import y
-                out |= {a.name for a in node.names} if not mod else {mod.split(".")[0]}
-            elif mod.startswith("ecim_ref"):
-                out |= {mod.split(".")[1]} if "." in mod else {a.name for a in node.names}
-        elif isinstance(node, ast.Import):
-            out |= {a.name.split(".")[1] for a in node.names if a.name.startswith("ecim_ref.")}
-        elif isinstance(node, ast.Call) and getattr(node.func, "attr", "") == "import_module":
-            out.add("<dynamic>")
-    return out
+    """The ecim_ref modules that ecim_ref/evidence/<name>.py imports anywhere, the report side's without
+    their folder ('report' for evidence.report)."""
+    found = imports(ROOT / "ecim_ref" / "evidence" / f"{name}.py")
+    return {d.split(".", 1)[1] if d.startswith("evidence.") else d for d in found}
 
 
 def test_no_module_of_the_report_side_imports_train_or_loads_modules_dynamically():
@@ -59,7 +49,7 @@ def test_the_report_modules_import_each_other_without_a_cycle():
     assert not graph["analysis"] & {"report", "report_claims", "report_figures"}
 
 
-@pytest.mark.parametrize("modules", [("ecim_ref.report", "ecim_ref.plot", "ecim_ref.paper_audit")])
+@pytest.mark.parametrize("modules", [("ecim_ref.evidence.report", "ecim_ref.evidence.plot", "ecim_ref.evidence.paper_audit")])
 def test_report_plot_and_audit_import_without_torch_or_mujoco(modules):
     code = "\n".join([
         "import importlib, sys",

@@ -11,8 +11,8 @@ from pathlib import Path
 import pytest
 
 from ecim_ref import config as C
-from ecim_ref.plan import make_plan
-from ecim_ref.reproduce import reproduce
+from ecim_ref.evidence.plan import make_plan
+from ecim_ref.evidence.reproduce import reproduce
 
 ROOT = Path(__file__).resolve().parents[1]
 FIGS = ["fig5_reward_curves.png", "fig6_reward_heatmaps.png", "fig7_pitch_rms.png", "fig8_joint_acc_rms.png",
@@ -113,7 +113,7 @@ def test_the_overall_bar_moves_every_iteration(tmp_path, monkeypatch):
     """run_plan advances its bar through train()'s on_iteration hook, once per iteration."""
     import tqdm
 
-    from ecim_ref import reproduce as RP
+    from ecim_ref.evidence import reproduce as RP
     from ecim_ref import train as T
     seen = []
 
@@ -166,7 +166,7 @@ def test_train_calls_on_iteration_after_evaluation_and_checkpoint(tmp_path):
 
 # ---------------------------------------------------------------- the evidence plan, --quick, --tiny
 def test_the_standard_plan_is_exactly_the_evidence_set(tmp_path):
-    from ecim_ref.plan import EVIDENCE, PLANS
+    from ecim_ref.evidence.plan import EVIDENCE, PLANS
     plan = make_plan("standard", out=tmp_path)
     want = {(v, "flat", s) for v in C.VARIANTS for s in (1, 2, 3)}
     want |= {(v, t, s) for v in ("ppo", "ecim") for t in ("rough", "stairs_up") for s in (1, 2, 3)}
@@ -204,7 +204,7 @@ def fake_evidence(tmp_path_factory):
 @pytest.mark.mujoco
 def test_quick_serves_the_evidence_report_fresh_evaluation_and_provenance(fake_evidence, tmp_path):
     from ecim_ref.evaluate import EVAL_SEED
-    from ecim_ref.serve import FRESH_EVAL_SEED
+    from ecim_ref.evidence.serve import FRESH_EVAL_SEED
     before = _snapshot(fake_evidence)
     out = tmp_path / "q"
     r = _sh("--quick", "--smoke", "--evidence", fake_evidence, "--out", out)
@@ -235,8 +235,8 @@ def test_a_tampered_committed_metrics_csv_makes_the_provenance_check_report_a_di
     import shutil
 
     from ecim_ref.files import read_csv, write_csv
-    from ecim_ref.report import provenance_line
-    from ecim_ref.serve import provenance
+    from ecim_ref.evidence.report import provenance_line
+    from ecim_ref.evidence.serve import provenance
     run = tmp_path / "run"
     shutil.copytree(fake_evidence / "runs" / "ppo" / "flat" / "seed1", run)
     rows = read_csv(run / "metrics.csv")
@@ -250,7 +250,7 @@ def test_a_tampered_committed_metrics_csv_makes_the_provenance_check_report_a_di
 
 
 def test_compare_rows_finds_the_largest_relative_difference():
-    from ecim_ref.serve import compare_rows
+    from ecim_ref.evidence.serve import compare_rows
     a = [{"iteration": "1", "x": "1.0", "y": ""}, {"iteration": "2", "x": "2.0", "y": "5"}]
     assert compare_rows(a, [dict(r) for r in a])["identical"]
     b = [{"iteration": "1", "x": "1.0", "y": ""}, {"iteration": "2", "x": "2.2", "y": "5.0"}]
@@ -263,8 +263,8 @@ def test_compare_rows_finds_the_largest_relative_difference():
 
 
 def test_compare_rows_names_the_first_row_that_differs_and_its_largest_difference():
-    from ecim_ref.report import provenance_line
-    from ecim_ref.serve import compare_rows
+    from ecim_ref.evidence.report import provenance_line
+    from ecim_ref.evidence.serve import compare_rows
     a = [{"iteration": str(i), "x": "1.0", "y": "2.0"} for i in (1, 2, 3)]
     b = [a[0], {"iteration": "2", "x": "1.0", "y": "2.000002"}, {"iteration": "3", "x": "1.5", "y": "4.0"}]
     c = compare_rows(b, a)
@@ -321,7 +321,7 @@ def test_bad_input_to_quick_and_standard_is_one_line_and_writes_nothing(tmp_path
 def test_the_committed_evidence_belongs_to_the_standard_plan():
     """Every run committed under evidence/ is a run of plan.EVIDENCE with its configuration
     (make_plan raises on a folder of another configuration), so --quick can serve it."""
-    from ecim_ref.plan import EVIDENCE_DIR
+    from ecim_ref.evidence.plan import EVIDENCE_DIR
     if not (EVIDENCE_DIR / "runs").is_dir():
         pytest.skip("no evidence committed yet")
     plan = make_plan("standard", out=EVIDENCE_DIR)
@@ -330,7 +330,7 @@ def test_the_committed_evidence_belongs_to_the_standard_plan():
 
 
 def test_provenance_names_the_commit_and_the_cpu_a_run_was_made_on():
-    from ecim_ref.serve import _commit_text
+    from ecim_ref.evidence.serve import _commit_text
     assert _commit_text({}) == "unknown"
     assert _commit_text({"commit": "0123456789abcdef", "dirty": True}) == "0123456789 (uncommitted changes)"
     code = {"commit": "0123456789abcdef", "dirty": False, "machine": {"cpu": "AMD EPYC"}}
@@ -342,7 +342,7 @@ def test_the_provenance_check_prefers_a_run_made_on_this_machine(tmp_path):
     recorded on this machine where the plan has one, else the variant's first logged run."""
     from types import SimpleNamespace
 
-    from ecim_ref.serve import check_runs
+    from ecim_ref.evidence.serve import check_runs
     here = {"cpu": "AMD EPYC", "torch": "2.13.0+cpu"}
 
     def run(variant, seed, done, machine=None):

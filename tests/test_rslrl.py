@@ -10,7 +10,7 @@ pytest.importorskip("rsl_rl")
 pytest.importorskip("tensordict")
 
 from ecim_ref import config as C  # noqa: E402
-from ecim_ref import rslrl  # noqa: E402
+from ecim_ref.tools import rslrl  # noqa: E402
 from ecim_ref.env import AnymalEnv  # noqa: E402
 from ecim_ref.task import NUM_OBS  # noqa: E402
 

@@ -9,7 +9,7 @@ import sys
 import pytest
 from conftest import ROOT
 
-from ecim_ref import sweep as S
+from ecim_ref.evidence import sweep as S
 from ecim_ref.config import ECIMConfig, TrainConfig
 
 

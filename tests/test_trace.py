@@ -90,7 +90,7 @@ def test_every_function_the_map_names_for_eqs_17_to_26_runs_in_an_evaluation_or_
     """An evaluation of a committed policy (eqs. (17)-(21), (23)-(25)) and the report of the archived
     evidence set (eqs. (22), (26) and Table 9's spread), both traced."""
     from ecim_ref.evaluate import evaluate_policy, load_policy
-    from ecim_ref.report import build_report
+    from ecim_ref.evidence.report import build_report
     from ecim_ref.settings import from_dict
     rows = mapped_functions(17, 26, sections=False)
     assert sorted(int(k[5:-1]) for k in rows) == list(range(17, 27)), sorted(rows)

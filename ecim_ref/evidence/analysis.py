@@ -64,10 +64,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import metrics as M
+from .. import metrics as M
 from . import paper_tables as PT
 from . import stats as S
-from .config import PAPER_TERRAINS, TERRAIN_GROUPS, VARIANTS
+from ..config import PAPER_TERRAINS, TERRAIN_GROUPS, VARIANTS
 from .report_runs import ORDER, Run, load_run
 
 TERRAIN_LABEL = {"flat": "Flat", "slope": "Slope", "rough": "Rough", "stairs_up": "Stairs Up",

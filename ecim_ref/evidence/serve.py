@@ -55,8 +55,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from . import settings as S
-from .files import read_csv, write_csv
+from .. import settings as S
+from ..files import read_csv, write_csv
 
 FRESH_EVAL_SEED = 31415926
 """Seed of the fresh evaluations (the environment's, i.e. the terrain's); not evaluate.EVAL_SEED."""
@@ -111,9 +111,9 @@ def compare_rows(fresh: list[dict], committed: list[dict]) -> dict:
 def provenance(run_dir: Path, k: int = CHECK_ITERATIONS) -> tuple[dict, float]:
     """(row, seconds): re-run the first k iterations of the run in run_dir (from its config.json) in a
     temporary folder and compare its metrics.csv rows with the committed ones (`compare_rows`)."""
-    from .evaluate import make_evaluator
-    from .run_folder import code_version
-    from .train import train
+    from ..evaluate import make_evaluator
+    from ..run_folder import code_version
+    from ..train import train
     run_dir = Path(run_dir)
     committed = read_csv(run_dir / "metrics.csv")
     k = min(int(k), len(committed))
@@ -160,8 +160,8 @@ def fresh_evaluation(run_dir: Path, eval_seed: int = FRESH_EVAL_SEED) -> tuple[d
     committed final evaluation (FRESH_KEYS fresh and as `<key>_committed`), and the wall time."""
     import torch
 
-    from .evaluate import EVAL_SEED, evaluate_policy, load_policy
-    from .run_folder import POLICY, load_checkpoint
+    from ..evaluate import EVAL_SEED, evaluate_policy, load_policy
+    from ..run_folder import POLICY, load_checkpoint
     if eval_seed == EVAL_SEED:
         raise ValueError(f"--eval-seed {eval_seed} is the periodic evaluations' seed; give another")
     run_dir = Path(run_dir)
@@ -193,8 +193,8 @@ def gait_rows(plan, echo=print) -> tuple[list[dict], dict]:
     """The gait of every committed final policy (gait.measure_policy: one robot at 1 m/s, 6 s at every
     physics step on its terrain's easiest row) as gait.summary rows, and the contact diagram (2 s) of each
     variant's first seed per terrain: {file name: PNG bytes}."""
-    from . import gait
-    from .run_folder import POLICY
+    from ..media import gait
+    from ..run_folder import POLICY
     rows, diagrams = [], {}
     for r in plan:
         if not (r.out / POLICY).is_file():
@@ -227,10 +227,10 @@ def serve(plan, out=None, check_iterations: int = CHECK_ITERATIONS, eval_seed: i
     """`reproduce.sh --quick`: report, fresh evaluations and provenance check of the runs of `plan`
     (plan.make_plan, reading the evidence folder); returns report.md's path. `optional`: the
     plan's optional terrains (plan.Plan.optional), marked so in the status table."""
-    from .evaluate import EVAL_SEED
+    from ..evaluate import EVAL_SEED
     from .report import build_report, provenance_line
     from .report_runs import load_runs
-    from .run_folder import POLICY, machine
+    from ..run_folder import POLICY, machine
     t_start = time.perf_counter()
     evidence = plan[0].out.parents[3]
     out = Path(out) if out is not None else Path("results") / "quick"

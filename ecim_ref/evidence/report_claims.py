@@ -43,7 +43,7 @@ import numpy as np
 from . import analysis as A
 from . import paper_tables as PT
 from . import stats as S
-from .config import PAPER_TERRAINS, TERRAIN_GROUPS
+from ..config import PAPER_TERRAINS, TERRAIN_GROUPS
 
 # The ablation paragraphs of Sec. 4.4.2-4.4.4: (ablation, metric, paper's figure, what it says)
 ABLATION_TEXT = (("ecim_minus_aecpom", "steps_to_r_star", "+215.0 iterations (1068.5 vs 853.5)", "Sec. 4.4.2"),

@@ -49,7 +49,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .plant import JOINTS, LEGS
+from ..plant import JOINTS, LEGS
 
 PAIRS = (("LF", "RH"), ("RF", "LH"), ("LF", "RF"), ("LH", "RH"), ("LF", "LH"))
 """Foot pairs whose contact correlation is reported: the diagonals, the front, the hind, one side."""
@@ -66,7 +66,7 @@ LIFT_M = 0.001
 
 
 def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    from .settings import command_arg, non_negative_float, positive_float
+    from ..settings import command_arg, non_negative_float, positive_float
     p.add_argument("checkpoint", help="a checkpoint.pt or policy.pt")
     p.add_argument("--command", type=command_arg, action="append", default=None,
                    help="vx,vy,yaw_rate (default 1,0,0); repeat for several (write --command=-0.5,0,0)")
@@ -310,8 +310,8 @@ def measure_policy(policy, command=(1.0, 0.0, 0.0), seconds: float = 6.0, settle
                    terrain: str | None = None, seed: int = 0) -> tuple[dict, np.ndarray]:
     """`measure` of one robot of a policy file on its own plant and terrain (row `level`): (figures, contacts
     [T, 4]); a robot that falls raises ValueError."""
-    from .env import AnymalEnv
-    from .evaluate import load_policy
+    from ..env import AnymalEnv
+    from ..evaluate import load_policy
     from .video import env_config_of
     ac, cfg = load_policy(policy)
     env = AnymalEnv(terrain or cfg["terrain"], 1, seed=seed, nthread=1, cfg=env_config_of(cfg))
@@ -321,9 +321,9 @@ def measure_policy(policy, command=(1.0, 0.0, 0.0), seconds: float = 6.0, settle
 
 
 def run(args) -> int:
-    from .env import AnymalEnv
-    from .evaluate import load_policy
-    from .files import atomic_write_bytes, atomic_write_text
+    from ..env import AnymalEnv
+    from ..evaluate import load_policy
+    from ..files import atomic_write_bytes, atomic_write_text
     from .video import env_config_of
     if not (np.isfinite(args.seconds) and args.seconds > 0) or not (np.isfinite(args.settle) and args.settle >= 0):
         raise ValueError("--seconds must be positive and --settle non-negative")

@@ -25,7 +25,7 @@ ppo.py): time-outs bootstrapped with V(s_t) instead of V(s_T); one shuffle
 per epoch vs our fresh permutation; std stored as the parameter (ours log-std).
 
 Cross-check (a benchmark, not a test):
-    python -m ecim_ref.rslrl crosscheck --budget standard --seeds 1,2,3 \\
+    python -m ecim_ref.tools.rslrl crosscheck --budget standard --seeds 1,2,3 \\
         --out runs/rslrl_crosscheck --figure docs/rslrl_crosscheck.png
 trains our PPO and rsl_rl's on flat ground, per seed, at the same budget
 (robots x steps x iterations) and seeds (environment seed and network-init
@@ -53,9 +53,9 @@ try:
 except ImportError:  # the optional extra is absent: the module still imports, the adapter does not
     VecEnv, TensorDict = object, None
 
-from .env import AnymalEnv
-from .files import read_csv, write_csv
-from .task import NUM_ACTIONS
+from ..env import AnymalEnv
+from ..files import read_csv, write_csv
+from ..task import NUM_ACTIONS
 
 RSL_HINT = "rsl_rl is not installed: pip install 'ecim_ref[rsl_rl]' (rsl-rl-lib >= 5)"
 
@@ -147,7 +147,7 @@ class RslRlVecEnv(VecEnv):
 
 def train_cfg(ppo=None, num_steps: int = 24, save_interval: int = 50) -> dict:
     """rsl_rl 5's runner configuration equal to our PPOConfig (ELU MLPs, Gaussian std, Table 1)."""
-    from .config import PPOConfig
+    from ..config import PPOConfig
     p = ppo or PPOConfig()
     return {
         "num_steps_per_env": int(num_steps),
@@ -190,7 +190,7 @@ def train_rslrl(tcfg, out: Path | None = None, progress: bool = False) -> list[d
     seeds(seed)["init"]. Writes OUT/metrics.csv and OUT/model.pt when `out` is given.
     """
     _require()
-    from .train import seeds
+    from ..train import seeds
     b = tcfg.resolved_budget()
     torch.set_num_threads(tcfg.torch_threads)
     s = seeds(tcfg.seed)
@@ -297,8 +297,8 @@ def our_run(results: Path, tcfg) -> Path:
     """The finished run of `tcfg` under a results folder (RESULTS/runs/ppo/<terrain>/seed<k>), so that
     the cross-check reuses a committed run (e.g. the evidence set's) instead of training it again;
     ValueError if it is missing, unfinished or of another configuration (execution settings aside)."""
-    from . import settings as S
-    from .config import EXEC_FIELDS
+    from .. import settings as S
+    from ..config import EXEC_FIELDS
     run = Path(results) / "runs" / "ppo" / tcfg.terrain / f"seed{tcfg.seed}"
     if not (run / "metrics.csv").is_file():
         raise ValueError(f"--ours: no run at {run}")
@@ -317,9 +317,9 @@ def crosscheck(out: Path, figure: Path, budget: str = "standard", seeds=(1, 2, 3
     `overrides` are `--set NAME=VALUE` settings of both; with `ours_from` (a results folder) our
     runs are read from there instead of trained."""
     _require()
-    from . import config as C
-    from . import settings as S
-    from .train import train
+    from .. import config as C
+    from .. import settings as S
+    from ..train import train
     out = Path(out)
     ours, theirs = {}, {}
     t_start = time.perf_counter()
@@ -373,7 +373,7 @@ def _rsl_version() -> str:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m ecim_ref.rslrl", description="rsl_rl cross-check of our PPO")
+    p = argparse.ArgumentParser(prog="python -m ecim_ref.tools.rslrl", description="rsl_rl cross-check of our PPO")
     sub = p.add_subparsers(dest="cmd", required=True)
     c = sub.add_parser("crosscheck", help="ours vs rsl_rl's PPO at one budget and seeds; one PNG")
     c.add_argument("--budget", default="standard")

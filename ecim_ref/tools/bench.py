@@ -20,8 +20,8 @@ import time
 import numpy as np
 import torch
 
-from . import config as C
-from .env import DEFAULT_JOINT_ANGLES, AnymalEnv
+from .. import config as C
+from ..env import DEFAULT_JOINT_ANGLES, AnymalEnv
 
 
 def _sync(device) -> None:
@@ -84,8 +84,8 @@ def bench_train(variants, terrain: str, budget: str, iterations: int, nthread: i
     iteration; overrides ("NAME=VALUE", settings.apply_overrides) apply to every variant. With
     plants ("current", "pre") each variant is timed on each plant in turn ("pre": config.PRE_PLANT,
     the robot before legged_gym's was modelled), so both are measured in one run."""
-    from .settings import apply_overrides, format_value, validate
-    from .train import Trainer
+    from ..settings import apply_overrides, format_value, validate
+    from ..train import Trainer
     import tempfile
     rows = []
     pre = tuple(f"env.{k}={format_value(v)}" for k, v in C.PRE_PLANT.items())
@@ -130,9 +130,9 @@ def step_response(cfg: C.EnvConfig, joint: str = "LF_HFE", step_rad: float = 0.1
     `joint` steps by `step_rad`. Returns the 10-90 % rise time of that joint (s), the overshoot, and
     the applied torque at 5 and 20 ms as a share of the PD law's torque at the step (the lag)."""
     import mujoco
-    from . import plant
-    from .actuator import LaggedPD
-    from .env import MODEL_PATH
+    from .. import plant
+    from ..actuator import LaggedPD
+    from ..env import MODEL_PATH
     spec = mujoco.MjSpec.from_file(str(MODEL_PATH))
     plant.apply(spec, cfg)
     spec.delete(spec.body("base").first_joint())  # the base welded to the world
@@ -177,7 +177,7 @@ def step_response(cfg: C.EnvConfig, joint: str = "LF_HFE", step_rad: float = 0.1
 def lag_shares(cfg: C.EnvConfig) -> dict:
     """The torque lag alone: the share of a held position-error step's torque that the actuator applies
     after 5 ms and after 20 ms (the joint does not move)."""
-    from .actuator import LaggedPD
+    from ..actuator import LaggedPD
     pd = LaggedPD(1, 1, cfg.actuator_kp, cfg.actuator_kd, cfg.actuator_lag_s, 1e9, cfg.sim_dt)
     one, zero = torch.ones(1, 1, dtype=torch.float64), torch.zeros(1, 1, dtype=torch.float64)
     shares = [float(pd.torque(one, zero, zero)[0, 0]) / cfg.actuator_kp for _ in range(int(round(0.02 / cfg.sim_dt)))]
@@ -188,7 +188,7 @@ def bench_actuator(cfg: C.EnvConfig | None = None) -> dict:
     """The actuator's figures against the ANYdrive's measured response (actuator.py): effective stiffness
     and damping at 1, 1.5, 2 and 3 Hz, the torque lag, and each joint type's step-response rise time,
     for the configured actuator and for the ideal PD ("pd") on the same robot."""
-    from .actuator import LaggedPD
+    from ..actuator import LaggedPD
     cfg = cfg or C.EnvConfig()
     pd = lambda: LaggedPD(1, 1, cfg.actuator_kp, cfg.actuator_kd, cfg.actuator_lag_s, 1e9, cfg.sim_dt)  # noqa: E731
     freq = {f: drive_response(pd(), f, cfg.sim_dt) for f in (1.0, 1.5, 2.0, 3.0)}
@@ -208,8 +208,8 @@ def bench_robustness(policy, terrain: str, robots: int = 256, seconds: float = 2
     every `push_interval_s` (None: no pushes, the commands alone), on `terrain` at row `level` (default: the
     middle row), no observation noise; a fall is an episode ended by base contact. Returns the falls per
     robot-episode of the run's length, and the command (vx, vy, yaw rate) each fallen robot walked."""
-    from .evaluate import load_policy
-    from .video import env_config_of
+    from ..evaluate import load_policy
+    from ..media.video import env_config_of
     ac, saved = load_policy(policy)
     pushes = push_interval_s is not None
     cfg = dataclasses.replace(env_config_of(saved), push_robots=pushes,

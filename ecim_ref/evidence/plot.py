@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .files import atomic_write_bytes, read_numbers
+from ..files import atomic_write_bytes, read_numbers
 
 
 def _read(path: Path) -> dict:

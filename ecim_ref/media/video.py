@@ -31,8 +31,8 @@ import mujoco  # loads the MUJOCO_GL backend, when one is named; play.run report
 import numpy as np
 import torch
 
-from .gl import GL_HINT  # the one line of how to install a GL backend
-from .media import WriterMissing, default_video_suffix, open_writer
+from .writers import GL_HINT  # the one line of how to install a GL backend
+from .writers import WriterMissing, default_video_suffix, open_writer
 
 
 DEMO_SCHEDULE = ((0.0, (1.0, 0.0, 0.0)), (4.0, (0.5, 0.0, 1.0)), (8.0, (0.0, 0.0, 0.0)))
@@ -289,8 +289,8 @@ def record(policy, env, path, seconds: float, schedules, fps: float = 25.0, widt
 
 def env_config_of(saved_cfg: dict):
     """The EnvConfig a run trained with, every training randomisation turned off (config.EVAL_OFF)."""
-    from .config import EVAL_OFF
-    from .settings import from_dict
+    from ..config import EVAL_OFF
+    from ..settings import from_dict
     return dataclasses.replace(from_dict(saved_cfg).env, **EVAL_OFF)
 
 
@@ -331,8 +331,8 @@ def video_evaluator(evaluator, every: int, seconds: float = 4.0, command=(1.0, 0
 
 def write_training_clip(trainer, path, seconds=4.0, command=(1.0, 0.0, 0.0), width=320, height=240, fps=25.0):
     """A clip of `trainer.ac`'s mean action on the training terrain (one robot, fixed command)."""
-    from .config import EVAL_OFF
-    from .env import AnymalEnv
+    from ..config import EVAL_OFF
+    from ..env import AnymalEnv
     cfg = trainer.cfg
     env_cfg = dataclasses.replace(cfg.env, **EVAL_OFF)
     env = AnymalEnv(cfg.terrain, 1, seed=trainer.eval_seed if hasattr(trainer, "eval_seed") else 0,

@@ -48,7 +48,7 @@ import warnings
 import numpy as np
 
 from .analysis import TERRAIN_LABEL, Analysis
-from .config import VARIANTS
+from ..config import VARIANTS
 
 COLORS = dict(zip(VARIANTS, ("tab:blue", "tab:red", "tab:green", "tab:orange", "tab:purple")))
 CURVES = (("fig7_pitch_rms.png", "pitch_rms", "pitch RMS [rad]", "Fig. 7-like: pitch RMS over training"),

@@ -35,8 +35,8 @@ import math
 import re
 from pathlib import Path
 
-from . import config as C
-from . import settings as S
+from .. import config as C
+from .. import settings as S
 from .analysis import final_training_value, final_value
 from .report_runs import load_run
 
@@ -157,7 +157,7 @@ def _check_folder(cfg: C.TrainConfig, run_dir: Path) -> None:
 
 def finished(cfg: C.TrainConfig, run_dir: Path) -> bool:
     """Whether run_dir holds the whole run: its final policy and every iteration's metrics row."""
-    from .run_folder import is_finished
+    from ..run_folder import is_finished
     return is_finished(run_dir, cfg.resolved_budget().iterations)
 
 
@@ -170,9 +170,9 @@ def run_sweep(args) -> list[dict]:
     out = Path(args.out)
     for p, cfg in zip(points, cfgs):
         _check_folder(cfg, out / "runs" / point_key(p))
-    from .evaluate import make_evaluator
-    from .files import atomic_write_text, write_csv
-    from .train import train
+    from ..evaluate import make_evaluator
+    from ..files import atomic_write_text, write_csv
+    from ..train import train
     rows = []
     for i, (point, cfg) in enumerate(zip(points, cfgs)):
         key = point_key(point)

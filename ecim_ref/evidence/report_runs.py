@@ -48,8 +48,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import PAPER_TERRAINS, TERRAINS, VARIANTS
-from .files import read_numbers
+from ..config import PAPER_TERRAINS, TERRAINS, VARIANTS
+from ..files import read_numbers
 
 ORDER = PAPER_TERRAINS + tuple(t for t in TERRAINS if t not in PAPER_TERRAINS)
 """Terrain order of the report's columns: the paper's six, then the others."""

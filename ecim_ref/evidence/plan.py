@@ -55,8 +55,8 @@ import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from . import config as C
-from . import settings as S
+from .. import config as C
+from .. import settings as S
 
 PAPER_TERRAINS = C.PAPER_TERRAINS  # the one definition lives in config.py
 
@@ -85,7 +85,7 @@ EVIDENCE = Plan(runs={"flat": C.VARIANTS, "rough": ("ppo", "ecim"), "stairs_up":
 """The evidence set, trained by `--standard` and served from evidence/ by `--quick`.
 Flat ground stops at 500 iterations: PPO's evaluation reward there had reached 97 % of its
 1000-iteration value (evidence/README.md), and the set then fits the machine's 16 hours."""
-EVIDENCE_DIR = Path(__file__).resolve().parents[1] / "evidence"
+EVIDENCE_DIR = Path(__file__).resolve().parents[2] / "evidence"
 """The committed evidence: EVIDENCE_DIR/runs/<variant>/<terrain>/seed<k>/."""
 ALL = Plan(runs={t: C.VARIANTS for t in PAPER_TERRAINS}, seeds=1, terrain_overrides={"flat": C.LEGGED_GYM_FLAT})
 """Every variant on the paper's six terrains (the plan of a budget without one of its own)."""
@@ -147,7 +147,7 @@ def _diff(a: dict, b: dict, prefix="") -> list[str]:
 
 def refresh_status(run: PlannedRun) -> PlannedRun:
     """Set run.done and run.status from its folder; ValueError if it holds another configuration."""
-    from .run_folder import CHECKPOINT, CONFIG, logged_iterations
+    from ..run_folder import CHECKPOINT, CONFIG, logged_iterations
     cfg_path = run.out / CONFIG
     run.done, run.status = 0, "new"
     if not cfg_path.is_file():

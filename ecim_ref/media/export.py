@@ -48,7 +48,7 @@ def mean_policy(ac):
 
 def observation_layout() -> list[dict]:
     """The observation's parts in order: name, start, size, scale (per entry or one for all), noise."""
-    from .task import OBS_LAYOUT  # the layout is named once, in task.py
+    from ..task import OBS_LAYOUT  # the layout is named once, in task.py
     parts = [(n, size, list(scale), noise) for n, size, scale, noise in OBS_LAYOUT]
     meaning = {
         "lin_vel": "base linear velocity in the base frame, m/s",
@@ -69,7 +69,7 @@ def observation_layout() -> list[dict]:
 
 
 def _scan_grid() -> tuple[list[float], list[float]]:
-    from .task import SCAN_X, SCAN_Y
+    from ..task import SCAN_X, SCAN_Y
     return [round(float(x), 6) for x in SCAN_X], [round(float(y), 6) for y in SCAN_Y]
 
 
@@ -77,7 +77,7 @@ def _pd_gains(e) -> dict:
     """kp, kd and torque limit of the 12 joints' PD law as the run's EnvConfig `e` sets it: the lagged PD
     (actuator.py, with its lag) or the model's position actuators."""
     import mujoco
-    from .env import MODEL_PATH
+    from ..env import MODEL_PATH
     m = mujoco.MjModel.from_xml_path(str(MODEL_PATH))
     out = dict(torque_limit=[float(m.actuator_forcerange[i, 1]) for i in range(m.nu)],
                actuators=[m.actuator(i).name for i in range(m.nu)])
@@ -92,12 +92,12 @@ def _pd_gains(e) -> dict:
 
 def policy_spec(cfg: dict, checkpoint=None, fmt: str | None = None) -> dict:
     """The JSON written beside an exported policy (everything from the env's constants and the run's config)."""
-    from . import env as E
+    from .. import env as E
     env = cfg.get("env", {})
     xs, ys = _scan_grid()
     layout = observation_layout()
     num_obs = sum(p["size"] for p in layout)
-    from .settings import from_dict
+    from ..settings import from_dict
     e = from_dict({"env": env}).env  # a config written before the plant settings gets config.PRE_PLANT's
     sim_dt, decimation = e.sim_dt, e.decimation
     return {
@@ -124,7 +124,7 @@ def policy_spec(cfg: dict, checkpoint=None, fmt: str | None = None) -> dict:
 def export_policy(checkpoint, fmt: str, out) -> tuple[Path, Path]:
     """Export `checkpoint`'s mean action to `out` (TorchScript or ONNX) and out.json; returns both paths."""
     import torch
-    from .evaluate import load_policy
+    from ..evaluate import load_policy
     if fmt not in FORMATS:
         raise ValueError(f"unknown format {fmt!r}; one of {', '.join(FORMATS)}")
     ac, cfg = load_policy(checkpoint)
@@ -175,7 +175,7 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
 
 def run(args) -> int:
     """The `export` subcommand: 0 on success, 2 on bad input."""
-    from .run_folder import CheckpointError
+    from ..run_folder import CheckpointError
     try:
         out, js = export_policy(args.checkpoint, args.format, args.out)
     except (ValueError, CheckpointError, FileNotFoundError, PermissionError) as e:

@@ -21,13 +21,13 @@ import sys
 import traceback
 from pathlib import Path
 
-from .gl import GL_HINT
+from .writers import GL_HINT
 
 
 
 def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """The `play` subcommand's options."""
-    from .settings import command_arg, engine_arguments, positive_float, positive_int
+    from ..settings import command_arg, engine_arguments, positive_float, positive_int
     p.add_argument("checkpoint", type=Path, help="a checkpoint.pt or policy.pt")
     p.add_argument("--out", type=Path, required=True, help="FILE.gif (Pillow) or FILE.mp4 (imageio-ffmpeg)")
     p.add_argument("--terrain", default=None, help="default: the checkpoint's")
@@ -59,8 +59,8 @@ def play(args) -> dict:
     """Render the rollout `args` describe; returns video.record's summary."""
     import torch
     from . import video
-    from .env import AnymalEnv
-    from .evaluate import load_policy
+    from ..env import AnymalEnv
+    from ..evaluate import load_policy
     if not args.seconds > 0:
         raise ValueError(f"--seconds must be positive, got {args.seconds}")
     if args.robots < 1:
@@ -119,7 +119,7 @@ def run(args) -> int:
               file=sys.stderr)
         print(GL_HINT, file=sys.stderr)
         return 3
-    from .run_folder import CheckpointError
+    from ..run_folder import CheckpointError
     try:
         r = play(args)
     except video.GLBackendMissing as e:

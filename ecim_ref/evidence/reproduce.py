@@ -40,8 +40,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from . import config as C
-from . import settings as S
+from .. import config as C
+from .. import settings as S
 from .plan import EVIDENCE_DIR, PLANS, PlannedRun, describe, make_plan, plan_commands, plan_of, refresh_status
 
 
@@ -52,8 +52,8 @@ def _evals_left(done: int, b: C.Budget) -> int:
 def calibrate(plan: list[PlannedRun]) -> dict:
     """terrain -> seconds per iteration of ppo and ecim, per evaluation and per run setup, at the plan's
     size, for each terrain with an unfinished run (rough ground's collection is slower than flat's)."""
-    from .evaluate import make_evaluator
-    from .train import Trainer
+    from ..evaluate import make_evaluator
+    from ..train import Trainer
     out = {}
     with tempfile.TemporaryDirectory(prefix="ecim_calibrate_") as tmp:
         for r in plan:
@@ -105,8 +105,8 @@ def run_plan(plan: list[PlannedRun], progress: bool = True, stop_after_runs: int
     """Train every unfinished run (resuming partial ones); True if the plan is complete.
     stop_after_runs / stop_after_iterations end this call early (to test interruptions)."""
     from tqdm import tqdm
-    from .evaluate import make_evaluator
-    from .train import train
+    from ..evaluate import make_evaluator
+    from ..train import train
     total = sum(r.cfg.resolved_budget().iterations for r in plan)
     bar = tqdm(total=total, initial=sum(r.done for r in plan), unit="it", desc="reproduce", disable=not progress,
                dynamic_ncols=True)
@@ -262,12 +262,12 @@ def run(args) -> int:
 
 def main(argv=None) -> int:
     """reproduce.sh: `run` with one-line errors (exit 2) for bad input, no traceback."""
-    from .settings import OneLineParser
+    from ..settings import OneLineParser
     p = OneLineParser(prog="reproduce.sh", description="Train a plan of runs (variants x terrains x seeds), "
                        "resumably, then write the report; --quick serves the committed evidence instead.")
     add_arguments(p)
     args = p.parse_args(sys.argv[1:] if argv is None else argv)
-    from .run_folder import CheckpointError
+    from ..run_folder import CheckpointError
     errors = (ValueError, FileNotFoundError, PermissionError, IsADirectoryError, NotADirectoryError, CheckpointError)
     try:
         return run(args)

@@ -47,7 +47,7 @@ import numpy as np
 from . import analysis as A
 from . import paper_tables as PT
 from .analysis import METRICS, NA, Analysis, fmt, interval_text, signed
-from .files import atomic_write_bytes, atomic_write_text, write_csv
+from ..files import atomic_write_bytes, atomic_write_text, write_csv
 from .report_claims import claims
 from .report_figures import figures
 from .report_runs import load_runs
@@ -201,10 +201,10 @@ def served_sections(s: dict) -> tuple[list[str], dict, str]:
           for c in checks] or ["No run to check" + (" (--check-iterations 0)." if not s["check_iterations"] else ".")]
     gaits = s.get("gait", [])
     if gaits:
-        from .gait import summary_table
+        from ..media.gait import summary_table
         L += ["", "### Gait of the committed final policies", "",
               "Each final policy walks one robot at 1 m/s on its terrain's easiest row in clean conditions, 6 s after "
-              "1 s of settling, recorded at every physics step (`ecim_ref.gait`; `python -m ecim_ref gait POLICY`); "
+              "1 s of settling, recorded at every physics step (`ecim_ref.media.gait`; `python -m ecim_ref gait POLICY`); "
               "the largest figure of any joint or foot where a target bounds the worst one, medians of slip pooled "
               "over the four feet's stances.", ""]
         for t in dict.fromkeys(g["terrain"] for g in gaits):

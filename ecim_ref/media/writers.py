@@ -1,4 +1,6 @@
-"""Video files from frames: GIF through Pillow, MP4 through imageio + imageio-ffmpeg.
+"""Video files from frames: GIF through Pillow, MP4 through imageio + imageio-ffmpeg; and the one
+line that says how to get offscreen rendering (`GL_HINT`: printable when importing video.py,
+MuJoCo's GL backend, is what failed).
 
 Not part of the paper; video.py renders the frames, this writes them. numpy
 only at import; the writer's package is imported when a writer is opened, and
@@ -13,6 +15,10 @@ import os
 from pathlib import Path
 
 import numpy as np
+
+GL_HINT = ("offscreen rendering needs EGL or OSMesa; on Debian/Ubuntu: `apt-get install -y libegl1 libgl1-mesa-dri` "
+           "(EGL, the default), or `apt-get install -y libosmesa6` and run with MUJOCO_GL=osmesa")
+"""Printed when no GL backend loads."""
 
 VIDEO_HINT = "MP4 needs imageio and imageio-ffmpeg: pip install 'ecim_ref[video]' (or write a .gif: needs only Pillow)"
 GIF_HINT = "GIF needs Pillow: pip install pillow (or pip install 'ecim_ref[video]')"
