@@ -1,5 +1,5 @@
 <!--
-  ANYmal C for ecim_ref, written from ../shared/anymal_c_parameters.md
+  ANYmal C for ecim_ref, written from a parameter sheet
   (figures of ANYbotics' public description as packaged in MuJoCo Menagerie,
   and of legged_gym's ANYmal C task). Primitive geoms only; see README.md
   beside this file for where each figure came from and what was simplified.
