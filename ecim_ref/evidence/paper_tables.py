@@ -20,7 +20,7 @@ What the paper leaves open and what we chose
 * Table 8's bold entries (the "strongest" module per metric) are kept apart
   in TABLE8_BOLD; the groups of Table 2's footnote (config.TERRAIN_GROUPS)
   as column indices in GROUPS.
-* tests/test_paper_audit.py checks every cell against the .tex
+* tests/evidence/test_paper_audit.py checks every cell against the .tex
   (arXiv 2512.06486), so a transcription error fails a test.
 
 References

@@ -15,7 +15,7 @@ from ecim_ref.media import export
 from ecim_ref.__main__ import main as cli
 from ecim_ref.evaluate import load_policy
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 POLICY = ROOT / "evidence" / "archive" / "ppo_flat_1000" / "policy.pt"  # a committed trained policy
 
 

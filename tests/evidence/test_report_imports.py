@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 from imports import imports
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 REPORT_SIDE = ("report", "report_claims", "report_figures", "report_runs", "analysis", "stats", "plot",
                "paper_audit", "paper_tables")
 """Modules of ecim_ref/evidence/."""

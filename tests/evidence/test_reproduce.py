@@ -14,7 +14,7 @@ from ecim_ref import config as C
 from ecim_ref.evidence.plan import make_plan
 from ecim_ref.evidence.reproduce import reproduce
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 FIGS = ["fig5_reward_curves.png", "fig6_reward_heatmaps.png", "fig7_pitch_rms.png", "fig8_joint_acc_rms.png",
         "fig9_torque_rms.png"]
 

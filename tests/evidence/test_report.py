@@ -27,7 +27,7 @@ import pytest
 from ecim_ref.evidence import analysis as A
 from ecim_ref.evidence import report as R
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 IT, EVERY = 40, 2
 ENVS, STEPS = 4, 5
 

@@ -10,7 +10,7 @@ import pytest
 
 from ecim_ref.media import play, video
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 POLICY = ROOT / "evidence" / "archive" / "ppo_flat_1000" / "policy.pt"  # a committed trained policy
 
 

@@ -9,7 +9,7 @@ import pytest
 
 from ecim_ref.evidence import paper_audit as PA
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 # the paper's source (Gong et al., arXiv 2512.06486) lies in shared/paper/ beside the checkout, or where
 # ECIM_PAPER_TEX names it
 TEX = pathlib.Path(os.environ.get("ECIM_PAPER_TEX", ROOT.parent / "shared" / "paper" / "ecim_paper.tex"))
