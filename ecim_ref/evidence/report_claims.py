@@ -37,6 +37,7 @@ Gong et al., ECIM paper, Secs. 4.3-4.4 and Tables 2, 8, 9
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 
@@ -58,11 +59,12 @@ STRONGEST = (("AECPOM", "reward", max), ("AECPOM", "steps_to_r_star", min), ("MC
 
 
 def _in(paper: str, c: dict) -> str:
-    """Whether the paper's figure lies in our interval ('yes', 'no', or '—' without one)."""
-    try:
-        p = float(paper)
-    except (TypeError, ValueError):
+    """Whether the paper's figure (the number its text starts with, e.g. "+0.0170, +25.0 % (...)")
+    lies in our interval ('yes', 'no', or '—' without one)."""
+    m = re.match(r"\s*([+-]?\d+(?:\.\d+)?)", paper or "")
+    if m is None:
         return A.NA
+    p = float(m.group(1))
     if not (np.isfinite(c["lo"]) and np.isfinite(c["hi"])):
         return A.NA
     return "yes" if c["lo"] <= p <= c["hi"] else "no"
@@ -120,7 +122,7 @@ def claims(a: A.Analysis) -> list[dict]:
         m = A.METRICS[key]
         add(f"{A.PAPER_NAME[v]}'s average {m.label} is above ECIM's", where, pv,
             A.interval_text(c, A.signed(m.fmt), f" {m.unit}"), c,
-            S.verdict(c["estimate"], c["lo"], c["hi"], c["bound"], +1, c["n_min"]), _in(pv.split()[0], c))
+            S.verdict(c["estimate"], c["lo"], c["hi"], c["bound"], +1, c["n_min"]), _in(pv, c))
     # Table 8 / Sec. 4.4.5: the strongest module by AG; AG_m - AG_o = mean_t (minus_o - minus_m)
     for mod, key, best in STRONGEST:
         m = A.METRICS[key]

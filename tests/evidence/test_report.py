@@ -387,3 +387,11 @@ def test_the_cross_terrain_std_claim_compares_over_the_terrains_both_variants_ha
     row = next(r for r in _csv(tmp_path / "report/tables/claims.csv")
                if r["claim"] == "ECIM has the lowest cross-terrain Std of Pitch RMS")
     assert row["ours"] == "ppo 0.0100, ecim 0.0075" and row["terrains"] == "flat, rough"
+
+
+def test_a_claims_figure_is_read_from_the_number_its_text_starts_with():
+    from ecim_ref.evidence.report_claims import _in
+    c = dict(lo=0.01, hi=0.02)
+    assert _in("+0.0170, +25.0 % (0.0849 vs 0.0679)", c) == "yes"  # the trailing comma is no obstacle
+    assert _in("+0.0072 (0.0620 vs 0.0548)", c) == "no" and _in("-26.6", dict(lo=-30.0, hi=-20.0)) == "yes"
+    assert _in("ECIM > PPO", c) == "—" and _in("+0.0170", dict(lo=float("nan"), hi=0.02)) == "—"
