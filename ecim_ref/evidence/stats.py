@@ -174,15 +174,12 @@ def verdict(est: float, lo: float, hi: float, bnd: str, expect: int, n_min: int)
         return NOT_RESOLVED, ANECDOTE
     if not (np.isfinite(lo) and np.isfinite(hi)):
         return NOT_RESOLVED, "no interval"
-    up, down = bnd in ("=", ">"), bnd in ("=", "<")  # the true value can only be higher / lower
-    pos, neg = lo > 0 and up, hi < 0 and down
-    if (expect > 0 and pos) or (expect < 0 and neg):
-        return SUPPORTED, "interval excludes zero"
-    if (expect > 0 and neg) or (expect < 0 and pos):
-        return CONTRADICTED, "interval excludes zero, opposite sign"
-    if lo <= 0 <= hi:
-        return NOT_RESOLVED, "interval spans zero"
-    return NOT_RESOLVED, "censored: only a bound is known"
+    if bnd != "=":  # a censored seed moves the estimate and widens the spread by unknown amounts
+        return NOT_RESOLVED, "censored seeds: only a bound is known"
+    if lo > 0 or hi < 0:
+        return (SUPPORTED, "interval excludes zero") if (lo > 0) == (expect > 0) else \
+            (CONTRADICTED, "interval excludes zero, opposite sign")
+    return NOT_RESOLVED, "interval spans zero"
 
 
 def combine(verdicts) -> tuple[str, str]:

@@ -87,11 +87,12 @@ def test_bounds_from_censored_values():
     assert S.bound([False, True], (1, -1)) == "<"
     assert S.bound([True, True], (1, -1)) == "?"
     assert S.bound([True], (0,)) == "?"
-    # ECIM - PPO < 0 is supported by an upper bound below zero, not by a lower bound below zero
-    assert S.verdict(-15, -18, -12, "<", -1, 2)[0] == S.SUPPORTED
-    assert S.verdict(-15, -18, -12, ">", -1, 2) == (S.NOT_RESOLVED, "censored: only a bound is known")
-    assert S.verdict(+5, +2, +8, ">", -1, 2)[0] == S.CONTRADICTED
-    assert S.verdict(+5, +2, +8, "?", -1, 2)[0] == S.NOT_RESOLVED
+    # a censored seed moves the point estimate and widens the spread by unknown amounts: an interval
+    # built on one resolves nothing, whichever way the bound points
+    for bnd in ("<", ">", "?"):
+        assert S.verdict(-15, -18, -12, bnd, -1, 2) == (S.NOT_RESOLVED, "censored seeds: only a bound is known")
+        assert S.verdict(+5, +2, +8, bnd, -1, 2)[0] == S.NOT_RESOLVED
+    assert S.verdict(-15, -18, -12, "=", -1, 2)[0] == S.SUPPORTED
     assert S.combine([(S.SUPPORTED, "a"), (S.NOT_RESOLVED, "b")]) == (S.NOT_RESOLVED, "b")
     assert S.combine([(S.SUPPORTED, "a"), (S.CONTRADICTED, "c")]) == (S.CONTRADICTED, "c")
 

@@ -178,9 +178,10 @@ def test_paired_differences_by_hand(results):
     r = d["flat", "steps_to_r_star", "ecim - ppo"]
     assert (float(r["diff"]), r["bound"], r["sign"]) == (-15, "<", "open")
     # the ablation minus ECIM: Steps 40 - 22, 40 - 24 = +17 +- 12.706 x 1 = [4.3, 29.7], a lower bound (the
-    # ablation is censored) that excludes zero
+    # ablation is censored): it excludes zero, but a censored seed leaves it open
     r = d["flat", "steps_to_r_star", "ecim_minus_mcrf - ecim"]
-    assert (float(r["diff"]), r["bound"], r["sign"]) == (17, ">", "+")
+    assert (float(r["diff"]), r["bound"], r["sign"]) == (17, ">", "open")
+    assert r["why"] == "censored seeds: only a bound is known"
     assert float(r["ci_lo"]) == pytest.approx(17 - 12.706, rel=0.02)
     assert ("rough", "reward", "ecim_minus_mcrf - ecim") not in d  # no minus-MCRF runs on rough
     assert "### Rough" in md.read_text() and "| Metric | ecim - ppo | ecim_minus_mcrf - ecim |" in md.read_text()
