@@ -18,12 +18,15 @@ What we chose
   the statistic is evaluated on the replicate's column means.
 * Interval: estimate +- t * se, the standard interval of Efron & Tibshirani
   (1993, ch. 12-13) with Student's t in place of the normal quantile: se is
-  the standard deviation of the statistic over 10000 replicates, times
+  the standard deviation of the statistic over all n^n resamples of each
+  group where there are at most `EXACT_MAX` in all (3 seeds on one or two
+  terrains: 27 or 729), else over 10000 random replicates, times
   sqrt(n / (n - 1)) (the bootstrap's plug-in variance of a mean is
   (n - 1) / n of the unbiased one), and t is the 97.5 % quantile of Student's
   t with n - 1 degrees of freedom (`t_quantile`), n the fewest seeds of any
-  group. For one paired difference this is, up to the Monte Carlo error of
-  se (under 1 %), the textbook paired t interval; the bootstrap carries it
+  group. For one paired difference this is exactly the textbook paired t
+  interval (enumerated; up to the Monte Carlo error of se, under 1 %, where
+  drawn); the bootstrap carries it
   to every other statistic of the report (ratios, means over terrains, stds
   over terrains) without a formula for each.
   Why not the percentile interval: at our seed counts it is far too narrow.
@@ -56,12 +59,16 @@ degrees of freedom).
 """
 from __future__ import annotations
 
+import itertools
 import math
 import zlib
 
 import numpy as np
 
 N_BOOT = 10000
+EXACT_MAX = 100_000
+"""Up to this many distinct resamples (prod over groups of n_g ** n_g: 27 for one group of 3 seeds, 729
+for two, 19683 for three), `bootstrap` enumerates them all instead of drawing N_BOOT at random."""
 LEVEL = 0.95
 SUPPORTED, CONTRADICTED, NOT_RESOLVED = "supported", "contradicted", "not resolved"
 ANECDOTE = "1 seed: anecdote"
@@ -125,19 +132,22 @@ def bootstrap(groups, stat, key: str, n_boot: int = N_BOOT, level: float = LEVEL
     n_min = min(g.shape[1] for g in groups)
     if n_min < 2:
         return est, math.nan, math.nan, n_min
-    rng = rng_for(key)
-    reps = []
-    for g in groups:
-        idx = rng.integers(0, g.shape[1], size=(n_boot, g.shape[1]))
-        reps.append(g[:, idx].mean(axis=2).T)  # [n_boot, V]: means of the resampled columns
+    sizes = [g.shape[1] ** g.shape[1] for g in groups]
+    exact = math.prod(sizes) <= EXACT_MAX
+    if exact:  # every resample once: the bootstrap distribution itself, no Monte Carlo error
+        which = np.unravel_index(np.arange(math.prod(sizes)), sizes)  # per group, its resample of each row
+        draws = [np.array(list(itertools.product(range(g.shape[1]), repeat=g.shape[1])))[w]
+                 for g, w in zip(groups, which)]
+    else:
+        rng = rng_for(key)
+        draws = [rng.integers(0, g.shape[1], size=(n_boot, g.shape[1])) for g in groups]
+    reps = [g[:, idx].mean(axis=2).T for g, idx in zip(groups, draws)]  # [R, V]: means of the resampled columns
     with np.errstate(all="ignore"):
         b = np.asarray(stat(reps), dtype=np.float64)
     b = b[np.isfinite(b)]
-    if not b.size:
-        return est, math.nan, math.nan, n_min
     if b.size < 2:
         return est, math.nan, math.nan, n_min
-    se = float(np.std(b, ddof=1)) * math.sqrt(n_min / (n_min - 1))
+    se = float(np.std(b, ddof=0 if exact else 1)) * math.sqrt(n_min / (n_min - 1))
     half = t_quantile(n_min - 1, level) * se
     return est, est - half, est + half, n_min
 

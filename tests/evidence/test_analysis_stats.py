@@ -76,7 +76,7 @@ def test_one_seed_is_an_anecdote_and_the_bootstrap_is_seeded():
     est, lo, hi, n = S.paired_difference([1.0], [0.0], "d")
     assert (est, n) == (1.0, 1) and math.isnan(lo) and math.isnan(hi)
     assert S.verdict(est, lo, hi, "=", +1, n) == (S.NOT_RESOLVED, S.ANECDOTE)
-    x = np.array([0.3, 1.7, 2.2, 5.0, 0.1])
+    x = np.array([0.3, 1.7, 2.2, 5.0, 0.1, 0.9, 3.3])  # 7 ** 7 resamples: too many to enumerate, drawn
     assert S.mean_ci(x, "cell") == S.mean_ci(x, "cell")  # deterministic
     assert S.mean_ci(x, "cell") != S.mean_ci(x, "other cell")  # seeded by the name
 
@@ -112,3 +112,14 @@ def test_steps_to_r_star_from_evaluations_and_censoring():
     assert A.steps_to_r_star(_run([]), 1.5) == (0.0, 0.0, True)  # no evaluation: censored at 0
     assert A.final_return(run) == 1.0  # the last 10 % of 50 iterations: the evaluation at 50 only
     assert A.final_return(run, 0.5) == pytest.approx((0.95 + 0.83 + 1.0) / 3)  # evaluations after iteration 25
+
+
+def test_three_seeds_are_enumerated_and_give_the_paired_t_interval_exactly():
+    """Differences 1, 2, 4: mean 7/3, s = sqrt(7/3), se = s / sqrt(3); t_2 = 4.302653 (27 resamples, no draws)."""
+    a, b = np.array([3.0, 5.0, 9.0]), np.array([2.0, 3.0, 5.0])
+    est, lo, hi, n = S.paired_difference(a, b, "any key")
+    half = 4.302652729911275 * math.sqrt(7 / 3) / math.sqrt(3)
+    assert n == 3 and est == pytest.approx(7 / 3, rel=1e-12)
+    assert hi - est == pytest.approx(half, rel=1e-9) and est - lo == pytest.approx(half, rel=1e-9)
+    # the key seeds only the random draws: an enumerated interval does not depend on it
+    assert S.paired_difference(a, b, "another key")[1:3] == (lo, hi)
