@@ -10,8 +10,9 @@ torch or MuJoCo.
 from __future__ import annotations
 
 import csv
-import math
 import io
+import json
+import math
 import os
 from pathlib import Path
 
@@ -70,3 +71,10 @@ def read_numbers(path: Path) -> list[dict]:
         except (TypeError, ValueError):
             return math.nan
     return [{k: num(v) for k, v in r.items() if k is not None} for r in rows]
+
+
+def write_md_json(out: Path, md: str, rows) -> None:
+    """A study's two results: OUT.md (the Markdown table) and OUT.json (its rows), each atomically."""
+    out = Path(out)
+    atomic_write_text(out.with_suffix(".md"), md)
+    atomic_write_text(out.with_suffix(".json"), json.dumps(rows, indent=2) + "\n")

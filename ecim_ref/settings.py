@@ -523,26 +523,24 @@ def command_arg(text: str) -> tuple[float, float, float]:
     return c
 
 
-def positive_float(text: str) -> float:
-    """An argparse type: a finite number > 0."""
+def _finite(text: str, lowest: float, strict: bool, what: str) -> float:
     try:
         x = float(text)
     except ValueError:
-        x = float("nan")
-    if not (math.isfinite(x) and x > 0):
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
+        x = math.nan
+    if not (math.isfinite(x) and (x > lowest if strict else x >= lowest)):
+        raise argparse.ArgumentTypeError(f"must be a {what} number, got {text!r}")
     return x
+
+
+def positive_float(text: str) -> float:
+    """An argparse type: a finite number > 0."""
+    return _finite(text, 0.0, True, "positive")
 
 
 def non_negative_float(text: str) -> float:
     """An argparse type: a finite number >= 0."""
-    try:
-        x = float(text)
-    except ValueError:
-        x = float("nan")
-    if not (math.isfinite(x) and x >= 0):
-        raise argparse.ArgumentTypeError(f"must be a non-negative number, got {text!r}")
-    return x
+    return _finite(text, 0.0, False, "non-negative")
 
 
 def positive_int(text: str) -> int:

@@ -23,7 +23,6 @@ settling, recorded at every physics step by `ecim_ref.media.gait`). Per foot:
 Writes OUT.md and OUT.json.
 """
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -32,7 +31,7 @@ import numpy as np
 from ecim_ref.media import gait
 from ecim_ref.env import AnymalEnv
 from ecim_ref.evaluate import load_policy
-from ecim_ref.files import atomic_write_text
+from ecim_ref.files import write_md_json
 from ecim_ref.plant import LEGS
 from ecim_ref.media.video import env_config_of
 
@@ -134,8 +133,7 @@ def main(argv=None) -> int:
     command = "python scripts/bounce_study.py " + " ".join(str(q) for q in a.policies)
     md = table(rows, command)
     print(md)
-    atomic_write_text(a.out.with_suffix(".md"), md)
-    atomic_write_text(a.out.with_suffix(".json"), json.dumps(rows, indent=2) + "\n")
+    write_md_json(a.out, md, rows)
     return 0
 
 

@@ -16,7 +16,6 @@ robot and actuator; the first row: the whole plant before, the cost reference). 
 """
 import argparse
 import dataclasses
-import json
 import sys
 from pathlib import Path
 
@@ -29,7 +28,7 @@ from ecim_ref.media import gait
 from ecim_ref.config import EVAL_OFF, PRE_PLANT, EnvConfig
 from ecim_ref.env import AnymalEnv
 from ecim_ref.evaluate import load_policy
-from ecim_ref.files import atomic_write_text
+from ecim_ref.files import write_md_json
 from ecim_ref.media.video import env_config_of
 
 BEFORE = "dt 5 ms, solref 0.02, pyramidal, noslip 3 (before)"
@@ -134,8 +133,7 @@ def main(argv=None) -> int:
     rows = study(a.policy, names, cost=not a.no_cost)
     md = table(rows, a.policy, "python scripts/contact_study.py " + " ".join(argv if argv is not None else sys.argv[1:]))
     print(md)
-    atomic_write_text(a.out.with_suffix(".md"), md)
-    atomic_write_text(a.out.with_suffix(".json"), json.dumps(rows, indent=2) + "\n")
+    write_md_json(a.out, md, rows)
     return 0
 
 
