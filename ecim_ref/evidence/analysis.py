@@ -255,6 +255,27 @@ def paired(a: Analysis, variants, t: str, key: str):
     return X, C, seeds
 
 
+def sign_tests(a: Analysis, variants=("ecim", "ppo"), terrains=PAPER_TERRAINS) -> list[dict]:
+    """Per Table 2 metric, the exact sign test over every seed pair of the two variants on every terrain:
+    how many pairs have variant 0 below variant 1, of how many (ties, and pairs with a censored value, out),
+    and the two-sided p (`stats.sign_test`)."""
+    rows = []
+    for key, label, _ in TABLE2_ROWS:
+        below = n = 0
+        used = []
+        for t in terrains:
+            vals = [a.values(v, t, key) for v in variants]
+            seeds = sorted(set(vals[0]) & set(vals[1]))
+            pairs = [(vals[0][s][0], vals[1][s][0]) for s in seeds if not (vals[0][s][1] or vals[1][s][1])]
+            pairs = [(x, y) for x, y in pairs if x != y]
+            below += sum(x < y for x, y in pairs)
+            n += len(pairs)
+            used += [t] if pairs else []
+        rows.append(dict(metric=label, key=key, below=below, pairs=n, terrains=" ".join(used),
+                         p=S.sign_test(below, n) if n else math.nan))
+    return rows
+
+
 def _stack(ms, i):
     return np.stack([m[..., i] for m in ms], axis=-1)  # [..., T]: variant i's mean on each terrain
 

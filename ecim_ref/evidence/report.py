@@ -278,6 +278,12 @@ def render_markdown(a: Analysis, figure_names, claim_rows: list[dict], diffs: li
             cells.append(f"{ours} ({r['paper'] if r['paper'] is not None else NA})")
         body.append([label] + cells)
     L += _md_table(["Metric", "Simple", "Medium", "Complex", "Overall"], body) + [""]
+    L += ["Sign test over every seed pair on every terrain (a count that needs no interval): in how many pairs "
+          "ECIM's value is below PPO's (ties and pairs with a censored value left out), and the exact two-sided p.",
+          ""]
+    L += _md_table(["Metric", "ECIM below PPO", "Terrains", "p"],
+                   [[r["metric"], f"{r['below']} of {r['pairs']}", r["terrains"] or NA, A.fmt(r["p"], "{:.3f}")]
+                    for r in A.sign_tests(a)]) + [""]
     L += ["## Table 8: Attribution Gain, eq. (26) = mean over terrains of full - ablation (ours [95 % interval] "
           "(paper))", "",
           "For the lower-is-better metrics a helpful module has a negative AG: more negative = stronger.", ""]
@@ -304,16 +310,22 @@ def render_markdown(a: Analysis, figure_names, claim_rows: list[dict], diffs: li
           "Each claim is tested on its direction at our budget, with the paired-by-seed 95 % bootstrap interval of "
           "the difference it states: **supported** when the interval excludes zero on the paper's side, "
           "**contradicted** when it excludes zero on the other side, **not resolved** when it spans zero, when a "
-          "censored Steps-to-R* leaves only a bound that could overturn it, with one seed (an anecdote) or without "
-          "the data. \"Paper in interval\": whether the paper's figure lies in our interval. **These verdicts hold "
-          "at this budget only; below the paper's budget they are not evidence for or against the paper.**", ""]
+          "censored Steps-to-R* leaves only a bound, with one seed (an anecdote) or without the data. \"Paper in "
+          "interval\": whether the paper's figure lies in our interval. Each claim is tested at 95 %, so among many "
+          "some pass by chance: p is the two-sided p of its t interval (the largest of its parts' for a claim made "
+          "of several), \"Holm\" that p adjusted over all the claims (Holm's step-down), and the last column the "
+          "verdict that survives it. **These verdicts hold at this budget only; below the paper's budget they are "
+          "not evidence for or against the paper.**", ""]
     L += _md_table(["#", "Claim", "Where", "Paper", "Ours [95 % interval]", "Terrains", "Seeds", "Paper in interval",
-                    "Verdict"],
+                    "Verdict", "p", "Holm", "After Holm"],
                    [[str(i + 1), c["claim"], c["where"], c["paper"], c["ours"], c["terrains"], c["seeds"],
-                     c["paper_in_interval"], _verdict_text(c)] for i, c in enumerate(claim_rows)]) + [""]
+                     c["paper_in_interval"], _verdict_text(c), A.fmt(c["p"], "{:.3f}"), A.fmt(c["holm_p"], "{:.3f}"),
+                     c["holm_verdict"]] for i, c in enumerate(claim_rows)]) + [""]
     n = {v: sum(c["verdict"] == v for c in claim_rows) for v in ("supported", "contradicted", "not resolved")}
+    h = {v: sum(c["holm_verdict"] == v for c in claim_rows) for v in ("supported", "contradicted")}
     L += [f"{len(claim_rows)} claims: {n['supported']} supported, {n['contradicted']} contradicted, "
-          f"{n['not resolved']} not resolved.", ""]
+          f"{n['not resolved']} not resolved; after Holm's adjustment {h['supported']} supported, "
+          f"{h['contradicted']} contradicted.", ""]
     return "\n".join(L)
 
 
@@ -348,6 +360,7 @@ def tables(a: Analysis, claim_rows: list[dict], diffs: list[dict]) -> dict:
             f"{t}{s}": (a.mean(v, t, k) if s == "" else A.paper_value(v, t, k) or "")
             for t in a.terrains for s in ("", "_paper")}) for k in METRICS]
     out["table2.csv"] = A.table2(a)
+    out["sign_tests.csv"] = A.sign_tests(a)
     out["table8.csv"] = [dict(module=m, metric=k, ag=c["estimate"], ci_lo=c["lo"], ci_hi=c["hi"], bound=c["bound"],
                               n_terrains=len(c["terrains"]), paper=PT.TABLE8[m][METRICS[k].paper])
                          for m in A.MODULES for k in A.T8_COLS for c in [A.attribution(a, m, k)]]

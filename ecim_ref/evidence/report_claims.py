@@ -78,11 +78,15 @@ def claims(a: A.Analysis) -> list[dict]:
     """Every claim of the paper with its figure, ours with a 95 % interval and a verdict."""
     out = []
 
-    def add(claim, where, paper, ours, c, verdict, paper_in=A.NA):
+    def add(claim, where, paper, ours, c, verdict, paper_in=A.NA, parts=None):
         seeds = (f"{min(c['n_pairs'])}" if len(set(c["n_pairs"])) == 1 else
                  f"{min(c['n_pairs'])}..{max(c['n_pairs'])}") if c.get("n_pairs") else "0"
+        # a claim made of several comparisons holds only if all do: its p is the largest of theirs
+        ps = [S.p_value(x["estimate"], x["lo"], x["hi"], x["n_min"]) for x in (parts if parts else [c])
+              if "estimate" in x]
+        p = max(ps) if ps and all(np.isfinite(ps)) else math.nan
         out.append(dict(claim=claim, where=where, paper=paper, ours=ours, terrains=_terrains(c), seeds=seeds,
-                        paper_in_interval=paper_in, verdict=verdict[0], why=verdict[1]))
+                        paper_in_interval=paper_in, verdict=verdict[0], why=verdict[1], p=p))
 
     # Sec. 4.3.1 / Table 2: ECIM's reward above PPO's on each terrain (paired by seed)
     for t in [t for t in PAPER_TERRAINS if t in a.terrains] or [None]:
@@ -135,7 +139,8 @@ def claims(a: A.Analysis) -> list[dict]:
         add(f"{mod} has the strongest AG on {m.label} ({word})", "Table 8, Sec. 4.4.5",
             f"{mod} {PT.TABLE8[mod][m.paper]}",
             ", ".join(f"{o} {A.interval_text(x, A.signed(m.fmt))}" for o, x in ag.items()), c,
-            S.combine(S.verdict(p["estimate"], p["lo"], p["hi"], p["bound"], expect, p["n_min"]) for p in parts))
+            S.combine(S.verdict(p["estimate"], p["lo"], p["hi"], p["bound"], expect, p["n_min"]) for p in parts),
+            parts=parts)
     # Table 9 / Sec. 4.4.5: ECIM has the lowest Std over terrains
     for key in ("steps_to_r_star", "pitch_rms", "acc_rms_norm", "torque_rms_norm", "reward"):
         m = A.METRICS[key]
@@ -149,5 +154,10 @@ def claims(a: A.Analysis) -> list[dict]:
         c = min(parts, key=lambda p: p["n_min"]) if parts else dict(terrains=[], n_pairs=[])
         verdicts = [S.verdict(p["estimate"], p["lo"], p["hi"], p["bound"], -1, p["n_min"]) for p in parts]
         add(f"ECIM has the lowest cross-terrain Std of {m.label}", "Table 9, Sec. 4.4.5",
-            f"ECIM {PT.TABLE9['ECIM'][m.paper]}", ours, c, S.combine(verdicts))
+            f"ECIM {PT.TABLE9['ECIM'][m.paper]}", ours, c, S.combine(verdicts), parts=parts)
+    # Holm's adjustment over the family of claims: a verdict stands only if it survives it
+    for r, q in zip(out, S.holm([r["p"] for r in out])):
+        r["holm_p"] = q
+        r["holm_verdict"] = (r["verdict"] if r["verdict"] == S.NOT_RESOLVED or (np.isfinite(q) and q < 1 - S.LEVEL)
+                             else S.NOT_RESOLVED)
     return out

@@ -152,6 +152,37 @@ def bootstrap(groups, stat, key: str, n_boot: int = N_BOOT, level: float = LEVEL
     return est, est - half, est + half, n_min
 
 
+def p_value(est: float, lo: float, hi: float, n_min: int, level: float = LEVEL) -> float:
+    """Two-sided p of "the statistic is 0" from its t interval est +- t_q(n-1) se: P(|T| >= |est| / se),
+    T Student's with n_min - 1 degrees of freedom; NaN without an interval."""
+    if n_min < 2 or not all(np.isfinite(x) for x in (est, lo, hi)):
+        return math.nan
+    se = (hi - lo) / 2 / t_quantile(n_min - 1, level)
+    if se <= 0:
+        return 0.0 if est != 0 else 1.0
+    return 1.0 - t_cdf_two_sided(abs(est) / se, n_min - 1)
+
+
+def holm(p_values) -> list[float]:
+    """Holm's step-down adjustment of a family of p values (NaN ones are not in the family and stay NaN):
+    the i-th smallest of m becomes max over j <= i of min(1, (m - j + 1) p_(j))."""
+    p = [float(x) for x in p_values]
+    finite = sorted((x, i) for i, x in enumerate(p) if np.isfinite(x))
+    m, out, running = len(finite), [math.nan] * len(p), 0.0
+    for j, (x, i) in enumerate(finite):
+        running = max(running, min(1.0, (m - j) * x))
+        out[i] = running
+    return out
+
+
+def sign_test(k: int, n: int) -> float:
+    """Two-sided exact sign test: P of a split at least as uneven as k of n under p = 1/2."""
+    if n == 0:
+        return math.nan
+    low = min(k, n - k)
+    return min(1.0, 2.0 * sum(math.comb(n, i) for i in range(low + 1)) / 2 ** n)
+
+
 def mean_ci(values, key: str, n_boot: int = N_BOOT, level: float = LEVEL):
     """(mean, lo, hi) of one sample; lo = hi = NaN for fewer than 2 values."""
     v = np.asarray(values, dtype=np.float64).reshape(1, -1)

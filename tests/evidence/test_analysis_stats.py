@@ -123,3 +123,17 @@ def test_three_seeds_are_enumerated_and_give_the_paired_t_interval_exactly():
     assert hi - est == pytest.approx(half, rel=1e-9) and est - lo == pytest.approx(half, rel=1e-9)
     # the key seeds only the random draws: an enumerated interval does not depend on it
     assert S.paired_difference(a, b, "another key")[1:3] == (lo, hi)
+
+
+def test_holm_sign_test_and_p_values_by_hand():
+    # Holm over 0.01, 0.04, 0.03 (m = 3): sorted 0.01 -> 0.03, 0.03 -> 0.06, 0.04 -> max(0.06, 0.04) = 0.06
+    assert S.holm([0.01, 0.04, 0.03]) == pytest.approx([0.03, 0.06, 0.06])
+    adj = S.holm([0.5, float("nan"), 0.02])  # NaN is outside the family: m = 2
+    assert adj[0] == pytest.approx(0.5) and math.isnan(adj[1]) and adj[2] == pytest.approx(0.04)
+    # 6 of 6 pairs one way: 2 / 64 = 0.03125; 5 of 6: 2 * 7 / 64
+    assert S.sign_test(6, 6) == pytest.approx(0.03125) and S.sign_test(0, 6) == pytest.approx(0.03125)
+    assert S.sign_test(5, 6) == pytest.approx(14 / 64) and S.sign_test(3, 6) == 1.0
+    # an interval of half-width t_2 x se with est = 2 se: P(|T_2| >= 2) = 1 - 2 / sqrt(6) = 0.18350
+    t2 = S.t_quantile(2)
+    assert S.p_value(2.0, 2.0 - t2, 2.0 + t2, 3) == pytest.approx(1 - 2 / math.sqrt(6), rel=1e-9)
+    assert math.isnan(S.p_value(1.0, float("nan"), float("nan"), 3)) and math.isnan(S.p_value(1.0, 0, 2, 1))

@@ -17,6 +17,7 @@ window and doubled before it.
 
 import csv
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -396,3 +397,26 @@ def test_a_claims_figure_is_read_from_the_number_its_text_starts_with():
     assert _in("+0.0170, +25.0 % (0.0849 vs 0.0679)", c) == "yes"  # the trailing comma is no obstacle
     assert _in("+0.0072 (0.0620 vs 0.0548)", c) == "no" and _in("-26.6", dict(lo=-30.0, hi=-20.0)) == "yes"
     assert _in("ECIM > PPO", c) == "—" and _in("+0.0170", dict(lo=float("nan"), hi=0.02)) == "—"
+
+
+def test_every_claim_has_its_p_and_holms_adjustment(results):
+    root, md = results
+    rows = _csv(root / "report/tables/claims.csv")
+    ps = [float(r["p"]) for r in rows]
+    holm = [float(r["holm_p"]) for r in rows]
+    finite = [(p, h) for p, h in zip(ps, holm) if math.isfinite(p)]
+    assert finite and all(h >= p for p, h in finite)  # the adjustment never lowers a p
+    m = len(finite)
+    assert min(h for _, h in finite) == pytest.approx(min(1.0, m * min(p for p, _ in finite)))
+    for r in rows:  # a verdict survives Holm only below 0.05
+        if r["holm_verdict"] != "not resolved":
+            assert r["holm_verdict"] == r["verdict"] and float(r["holm_p"]) < 0.05
+    assert "after Holm's adjustment" in md.read_text()
+
+
+def test_the_sign_test_counts_seed_pairs_across_terrains(results):
+    root, md = results
+    rows = {r["key"]: r for r in _csv(root / "report/tables/sign_tests.csv")}
+    r = rows["reward"]  # flat: 1.2 vs 0.975 and 1.175 (ECIM above twice); rough: 0.9 < 0.975, 1.3 > 1.175
+    assert (int(r["below"]), int(r["pairs"])) == (1, 4) and float(r["p"]) == pytest.approx(10 / 16)
+    assert "Sign test over every seed pair" in md.read_text()
