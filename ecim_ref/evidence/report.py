@@ -140,7 +140,12 @@ def difference_tables(a: Analysis, diffs: list[dict]) -> list[str]:
 
 
 def _verdict_text(c: dict) -> str:
-    return f"**{c['verdict']}**" + (f" ({c['why']})" if c["verdict"] != "supported" else "")
+    """A claim's verdict; "supported" is the direction only, so where the paper's figure lies outside our
+    interval the text says so."""
+    if c["verdict"] == "supported":
+        return ("**direction supported**; the paper's size is outside our interval"
+                if c.get("paper_in_interval") == "no" else "**supported**")
+    return f"**{c['verdict']}** ({c['why']})"
 
 
 FRESH_COLUMNS = (("reward", "Reward", "{:.3f}"), ("distance", "Distance [m]", "{:.2f}"),

@@ -420,3 +420,12 @@ def test_the_sign_test_counts_seed_pairs_across_terrains(results):
     r = rows["reward"]  # flat: 1.2 vs 0.975 and 1.175 (ECIM above twice); rough: 0.9 < 0.975, 1.3 > 1.175
     assert (int(r["below"]), int(r["pairs"])) == (1, 4) and float(r["p"]) == pytest.approx(10 / 16)
     assert "Sign test over every seed pair" in md.read_text()
+
+
+def test_a_supported_direction_with_the_papers_size_outside_says_so():
+    base = dict(verdict="supported", why="interval excludes zero")
+    assert R._verdict_text({**base, "paper_in_interval": "no"}) == (
+        "**direction supported**; the paper's size is outside our interval")
+    assert R._verdict_text({**base, "paper_in_interval": "yes"}) == "**supported**"
+    assert R._verdict_text(dict(verdict="not resolved", why="interval spans zero")) == (
+        "**not resolved** (interval spans zero)")
