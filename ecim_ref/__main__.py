@@ -220,12 +220,14 @@ class Report:
 
     @staticmethod
     def add_arguments(r) -> None:
+        from .settings import positive_int
         r.add_argument("results", type=Path, nargs="+",
                        help="a folder holding runs/<variant>/<terrain>/seed<k>/; several are merged into one "
                             "report (a run in two of them is an error)")
         r.add_argument("--out", type=Path, help="default: RESULTS/report (required with several folders)")
         r.add_argument("--r-star-fraction", type=float, default=0.9, help="R* = this x the best final return")
-        r.add_argument("--final-fraction", type=float, default=0.1, help="final value = mean of the evaluations in this last share of iterations")
+        r.add_argument("--final-evals", type=positive_int, default=3,
+                       help="a run's final value = the mean of its last this many evaluations (default 3)")
         r.add_argument("--window", type=int, default=0, help="K of eq. (22), in evaluations; 0: 1")
         r.add_argument("--finished-only", action="store_true",
                        help="analyse finished runs only (as reproduce.sh --quick does); name the others")
@@ -234,7 +236,7 @@ class Report:
     def run(args) -> int:
         from .evidence.report import build_report
         results = args.results[0] if len(args.results) == 1 else args.results
-        print(build_report(results, args.out, args.r_star_fraction, args.final_fraction, args.window or None,
+        print(build_report(results, args.out, args.r_star_fraction, args.final_evals, args.window or None,
                            finished_only=args.finished_only))
         return 0
 

@@ -21,10 +21,10 @@ What the paper leaves open and what we chose
   terrain level.
 * Final value of a run (`final_value`; the final return is `final_return`,
   the one definition of the rule, also for the sweep's ranking): the mean of
-  the evaluations in the last `final_fraction` (10 %) of the budget's
-  iterations, counted back from the run's last evaluation, at least that last
-  one (with an evaluation every 50 of 1000 iterations: iterations 950 and
-  1000).
+  its last `final_evals` (`FINAL_EVALS`, 3) evaluations, the same number on
+  every terrain whatever its budget (every 50 iterations: 400-500 of a
+  500-iteration flat run, 900-1000 of a 1000-iteration one). The report's
+  sensitivity table gives every resolved claim with 1, 2 and 3.
 * R* (eq. (22), "90 % of the optimal policy's average return"): 90 % of the
   best seed-averaged final return among the variants present on the terrain
   (`metrics.r_star_from_finals`), so R* is relative to our runs.
@@ -79,6 +79,9 @@ COMPARISONS = (("ecim", "ppo"),) + tuple((v, "ecim") for v in MODULES.values())
 """The paired differences of the report: ECIM - PPO, then each ablation - ECIM."""
 PAPER_RUN = (2048, 24, 2000)  # Sec. 4.1: robots x steps x iterations
 R_STAR_FRACTION, FINAL_FRACTION, K_DEFAULT = 0.9, 0.1, 1
+FINAL_EVALS = 3
+"""A run's final value is the mean of its last this many evaluations (FINAL_FRACTION: the share of the
+logged iterations a training-log figure, the terrain level, is averaged over)."""
 
 
 @dataclass(frozen=True)
@@ -116,31 +119,30 @@ TABLE2_ROWS = (("reward", "Cumulative Reward (%)", "reward"), ("pitch_rms", "Pit
 
 
 # ---------------------------------------------------------------- per run
-def final_window(eval_iterations, iterations: int, fraction: float = FINAL_FRACTION) -> np.ndarray:
-    """Mask of the evaluations in the last `fraction` of `iterations`, counted
-    back from the last evaluation (which is always in it)."""
+def final_window(eval_iterations, k: int = FINAL_EVALS) -> np.ndarray:
+    """Mask of the last k evaluations (by iteration; all of them if there are fewer)."""
     it = np.asarray(eval_iterations, dtype=np.float64)
-    if not it.size:
-        return np.zeros(0, dtype=bool)
-    return it > it.max() - fraction * iterations
+    mask = np.zeros(it.size, dtype=bool)
+    mask[np.argsort(it, kind="stable")[-k:]] = True
+    return mask
 
 
-def final_value(run: Run, key: str, fraction: float = FINAL_FRACTION) -> float:
-    """Mean of an eval.csv column over the run's final window (NaN if none)."""
-    v = run.ev(key)[final_window(run.ev("iteration"), run.budget["iterations"], fraction)]
+def final_value(run: Run, key: str, k: int = FINAL_EVALS) -> float:
+    """Mean of an eval.csv column over the run's last k evaluations (NaN if none is finite)."""
+    v = run.ev(key)[final_window(run.ev("iteration"), k)]
     v = v[np.isfinite(v)]
     return float(v.mean()) if v.size else math.nan
 
 
-def final_return(run: Run, fraction: float = FINAL_FRACTION) -> float:
+def final_return(run: Run, k: int = FINAL_EVALS) -> float:
     """The final return of a run: the mean evaluation reward (eq. (17)) over
     its final window. The one definition, used by the report, R* and the sweep."""
-    return final_value(run, "reward", fraction)
+    return final_value(run, "reward", k)
 
 
-def run_final_return(run_dir, fraction: float = FINAL_FRACTION) -> float:
+def run_final_return(run_dir, k: int = FINAL_EVALS) -> float:
     """`final_return` of one run directory (config.json, metrics.csv, eval.csv)."""
-    return final_return(load_run(Path(run_dir)), fraction)
+    return final_return(load_run(Path(run_dir)), k)
 
 
 def final_training_value(run: Run, key: str, fraction: float = FINAL_FRACTION) -> float:
@@ -171,7 +173,7 @@ class Analysis:
     budget: dict  # the first run's; robots and steps are every run's (report_runs._checked)
     K: int
     r_star_fraction: float
-    final_fraction: float
+    final_evals: int
     n_boot: int
     r_star: dict  # terrain -> R*
     per_run: list  # one dict per run
@@ -206,18 +208,18 @@ def _cell(a_values: dict, n_runs: int, n_boot: int, name: str) -> dict:
                 bound=">" if n_cens else "=")
 
 
-def analyse(runs, r_star_fraction: float = R_STAR_FRACTION, final_fraction: float = FINAL_FRACTION,
+def analyse(runs, r_star_fraction: float = R_STAR_FRACTION, final_evals: int = FINAL_EVALS,
             k_window: int | None = None, n_boot: int = S.N_BOOT) -> Analysis:
     """Per-run values, R* per terrain and every cell's mean and interval."""
     if not runs:
         raise ValueError("no runs to analyse")
     K = int(k_window) if k_window else K_DEFAULT
-    if K < 1 or not 0 < r_star_fraction <= 1 or not 0 < final_fraction <= 1 or n_boot < 1:
-        raise ValueError("need window K >= 1, fractions in (0, 1] and n_boot >= 1")
+    if K < 1 or not 0 < r_star_fraction <= 1 or int(final_evals) != final_evals or final_evals < 1 or n_boot < 1:
+        raise ValueError("need window K >= 1, R* fraction in (0, 1], final evaluations >= 1 and n_boot >= 1")
     budget = dict(runs[0].budget)
     variants = [v for v in VARIANTS if any(r.variant == v for r in runs)]
     terrains = [t for t in ORDER if any(r.terrain == t for r in runs)]
-    finals = [final_return(r, final_fraction) for r in runs]
+    finals = [final_return(r, final_evals) for r in runs]
     r_star = {}
     for t in terrains:
         by_v = {v: [f for r, f in zip(runs, finals) if (r.variant, r.terrain) == (v, t) and np.isfinite(f)]
@@ -232,11 +234,11 @@ def analyse(runs, r_star_fraction: float = R_STAR_FRACTION, final_fraction: floa
                    last_eval_iteration=float(r.ev("iteration").max()) if r.evals else math.nan,
                    r_star=r_star[r.terrain], K=K, steps_to_r_star=it_s, steps_to_r_star_env=env_s,
                    steps_censored=cens)
-        row.update({k: final_value(r, k, final_fraction) for k in EVAL_KEYS})
+        row.update({k: final_value(r, k, final_evals) for k in EVAL_KEYS})
         row["reward"] = fin
-        row["terrain_level"] = final_training_value(r, "terrain_level", final_fraction)
+        row["terrain_level"] = final_training_value(r, "terrain_level")
         per_run.append(row)
-    a = Analysis(runs, budget, K, r_star_fraction, final_fraction, n_boot, r_star, per_run, {}, variants, terrains)
+    a = Analysis(runs, budget, K, r_star_fraction, final_evals, n_boot, r_star, per_run, {}, variants, terrains)
     for v in variants:
         for t in terrains:
             n_runs = sum((p["variant"], p["terrain"]) == (v, t) for p in per_run)

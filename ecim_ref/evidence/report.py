@@ -245,8 +245,8 @@ def render_markdown(a: Analysis, figure_names, claim_rows: list[dict], diffs: li
           "* Every reward number comes from the periodic fixed-row evaluations (`eval.csv`: deterministic policy, "
           "the same rows, commands and seeds each time; reward = eq. (17) over the evaluation episode, mean over the "
           "evaluation robots), never from the training episodes, whose rows the curriculum changes.",
-          f"* Final value of a run (Reward = the final return, and every RMS metric): the mean of its evaluations in "
-          f"the last {100 * a.final_fraction:g} % of the iterations. R* = {100 * a.r_star_fraction:g} % of the best "
+          f"* Final value of a run (Reward = the final return, and every RMS metric): the mean of its last "
+          f"{a.final_evals} evaluations, on every terrain. R* = {100 * a.r_star_fraction:g} % of the best "
           "seed-averaged final return among the variants on that terrain: "
           + ", ".join(f"{t} {fmt(a.r_star[t], '{:.3f}')}" for t in a.terrains) + ".",
           f"* Steps-to-R* (eq. 22): the first evaluation whose window of the last K = {a.K} evaluation rewards "
@@ -373,13 +373,48 @@ def tables(a: Analysis, claim_rows: list[dict], diffs: list[dict]) -> dict:
                               censored=A.cross_std_censored(a, v, k), paper=PT.TABLE9[A.PAPER_NAME[v]][METRICS[k].paper])
                          for v in a.variants for k in A.T8_COLS]
     out["r_star.csv"] = [dict(terrain=t, r_star=a.r_star[t], K=a.K, r_star_fraction=a.r_star_fraction,
-                              final_fraction=a.final_fraction) for t in a.terrains]
+                              final_evals=a.final_evals) for t in a.terrains]
     out["claims.csv"] = claim_rows
     return {k: v or [{"note": "no data"}] for k, v in out.items()}
 
 
+SENSITIVITY_WINDOWS = (1, 2, 3)
+"""The final windows (last k evaluations) every resolved claim is shown under."""
+
+
+def window_sensitivity(runs, claim_rows: list[dict], r_star_fraction: float, k_window, n_boot: int) -> list[dict]:
+    """Each claim resolved (after Holm or not) in `claim_rows`, under every final window of
+    SENSITIVITY_WINDOWS: its figure, verdict and Holm-adjusted verdict."""
+    resolved = [i for i, c in enumerate(claim_rows) if c["verdict"] != "not resolved"]
+    if not resolved:
+        return []
+    under = {k: claims(A.analyse(runs, r_star_fraction, k, k_window, n_boot)) for k in SENSITIVITY_WINDOWS}
+    rows = []
+    for i in resolved:
+        row = dict(claim=claim_rows[i]["claim"])
+        for k, cs in under.items():
+            row.update({f"ours_last{k}": cs[i]["ours"], f"verdict_last{k}": cs[i]["verdict"],
+                        f"holm_last{k}": cs[i]["holm_verdict"]})
+        rows.append(row)
+    return rows
+
+
+def sensitivity_section(rows: list[dict]) -> str:
+    """Markdown: the resolved claims under each final window (empty when none is resolved)."""
+    if not rows:
+        return ""
+    L = ["", "## Sensitivity to the final window", "",
+         "Every resolved claim, with a run's final value taken as the mean of its last 1, 2 or 3 evaluations "
+         "(verdict; after Holm's adjustment in brackets). A verdict that changes with the window is not a "
+         "finding of the method.", ""]
+    head = ["Claim"] + [f"last {k}" for k in SENSITIVITY_WINDOWS]
+    L += _md_table(head, [[r["claim"]] + [f"{r[f'ours_last{k}']}: {r[f'verdict_last{k}']} ({r[f'holm_last{k}']})"
+                                          for k in SENSITIVITY_WINDOWS] for r in rows]) + [""]
+    return "\n".join(L)
+
+
 def build_report(results_dir, out_dir=None, r_star_fraction: float = A.R_STAR_FRACTION,
-                 final_fraction: float = A.FINAL_FRACTION, k_window: int | None = None, n_boot: int = A.S.N_BOOT,
+                 final_evals: int = A.FINAL_EVALS, k_window: int | None = None, n_boot: int = A.S.N_BOOT,
                  served: dict | None = None, finished_only: bool = False) -> Path:
     """Write OUT/report.md, OUT/tables/*.csv and OUT/figures/*.png (default OUT =
     RESULTS_DIR/report; `results_dir` may be a list of directories, merged by
@@ -397,18 +432,20 @@ def build_report(results_dir, out_dir=None, r_star_fraction: float = A.R_STAR_FR
         runs = [r for r in runs if r.finished]
         if not runs:
             raise ValueError(f"no finished run in {', '.join(map(str, dirs))}")
-    a = A.analyse(runs, r_star_fraction, final_fraction, k_window, n_boot)
+    a = A.analyse(runs, r_star_fraction, final_evals, k_window, n_boot)
     out = Path(out_dir) if out_dir is not None else Path(dirs[0]) / "report"
     claim_rows, diffs = claims(a), A.differences(a)
+    sensitivity = window_sensitivity(runs, claim_rows, r_star_fraction, k_window, n_boot)
     figs = figures(a)
     names = list(figs)  # the report's own figures; the served contact diagrams are listed by their section
     csvs = tables(a, claim_rows, diffs)
+    csvs["window_sensitivity.csv"] = sensitivity or [{"note": "no resolved claim"}]
     served_lines, texts = (), {}
     if served is not None:
         served_lines, served_csvs, texts["fresh_evaluation.md"] = served_sections(served)
         csvs.update(served_csvs)
         figs.update(served.get("diagrams", {}))
-    md = render_markdown(a, names, claim_rows, diffs, served_lines, left_out)
+    md = render_markdown(a, names, claim_rows, diffs, served_lines, left_out) + sensitivity_section(sensitivity)
     try:
         for sub in ("tables", "figures"):
             (out / sub).mkdir(parents=True, exist_ok=True)

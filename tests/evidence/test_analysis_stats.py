@@ -110,8 +110,8 @@ def test_steps_to_r_star_from_evaluations_and_censoring():
     assert A.steps_to_r_star(run, 0.9, K=2) == (50.0, 500.0, False)  # (0.95 + 0.83) / 2 < 0.9 <= (0.83 + 1.0) / 2
     assert A.steps_to_r_star(run, 1.5) == (50.0, 500.0, True)  # never: censored at the last evaluation
     assert A.steps_to_r_star(_run([]), 1.5) == (0.0, 0.0, True)  # no evaluation: censored at 0
-    assert A.final_return(run) == 1.0  # the last 10 % of 50 iterations: the evaluation at 50 only
-    assert A.final_return(run, 0.5) == pytest.approx((0.95 + 0.83 + 1.0) / 3)  # evaluations after iteration 25
+    assert A.final_return(run, 1) == 1.0  # the last evaluation
+    assert A.final_return(run) == pytest.approx((0.95 + 0.83 + 1.0) / 3)  # the default: the last 3
 
 
 def test_three_seeds_are_enumerated_and_give_the_paired_t_interval_exactly():

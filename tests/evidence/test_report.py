@@ -30,6 +30,7 @@ from ecim_ref.evidence import report as R
 
 ROOT = Path(__file__).resolve().parents[2]
 IT, EVERY = 40, 2
+FINAL = 2  # the synthetic runs are built around a final window of the last 2 evaluations (38, 40)
 ENVS, STEPS = 4, 5
 
 
@@ -70,7 +71,7 @@ def write_run(root, variant, terrain, seed, iterations=IT, evals=True, pitch=0.1
         w = csv.writer(f)
         w.writerow(EVAL_KEYS)
         for it in range(EVERY, iterations + 1, EVERY):
-            k = 1.0 if it > IT - 0.1 * IT else 2.0  # the final window holds it = 38, 40
+            k = 1.0 if it > IT - FINAL * EVERY else 2.0  # the final window (the last FINAL evaluations): 38, 40
             jitter = 0.0 if k == 2.0 else (-0.01 if it == 38 else 0.01)  # the window's mean is the LAST value
             w.writerow([it, it * ENVS * STEPS, repr(_reward(variant, terrain, seed, it)), pitch * k + jitter,
                         0.05 * k, 0.05 * 9.81 * k, torque * k, torque * 80 * k, 100 * k, 10.0 / k, 0.1 * k])
@@ -83,7 +84,7 @@ def results(tmp_path_factory):
     for (v, t), vals in LAST.items():
         for s, (p, q) in enumerate(vals, 1):
             write_run(root, v, t, s, pitch=p, torque=q)
-    md = R.build_report(root)
+    md = R.build_report(root, final_evals=FINAL)
     return root, md
 
 
@@ -227,7 +228,7 @@ def test_claims_have_verdicts_from_intervals(results):
 
 def test_report_is_deterministic(results, tmp_path):
     root, md = results
-    again = R.build_report(root, tmp_path / "again")
+    again = R.build_report(root, tmp_path / "again", final_evals=FINAL)
     assert again.read_bytes() == md.read_bytes()
     for name in ("summary.csv", "per_run.csv", "table2.csv", "differences.csv", "claims.csv"):
         assert (tmp_path / "again/tables" / name).read_bytes() == (md.parent / "tables" / name).read_bytes()
@@ -255,7 +256,7 @@ def test_figures_are_valid_pngs_and_learning_curves_come_from_evaluations(result
 def test_one_seed_is_an_anecdote(tmp_path):
     for (v, t), vals in LAST.items():
         write_run(tmp_path, v, t, 1, pitch=vals[0][0], torque=vals[0][1])
-    md = R.build_report(tmp_path).read_text()
+    md = R.build_report(tmp_path, final_evals=FINAL).read_text()
     assert "1 seed per variant and terrain: every number below is an anecdote" in md
     assert "| Pitch RMS [rad] | 0.1000 (1 seed) (0.0862) |" in md and "1 seed: anecdote" in md
     claims = _csv(tmp_path / "report/tables/claims.csv")
@@ -271,7 +272,7 @@ def test_missing_variants_and_terrains(tmp_path):
             write_run(tmp_path, v, "flat", s, pitch=0.05 + 0.01 * s + 0.001 * VARIANTS.index(v))
         write_run(tmp_path, "ppo", "rough", s)
         write_run(tmp_path, "ecim", "rough", s, iterations=30 if s == 2 else IT, evals=s == 1)
-    md = R.build_report(tmp_path).read_text()
+    md = R.build_report(tmp_path, final_evals=FINAL).read_text()
     assert "## Table 7: ECIM_minus_IMDEEM" in md and "| Metric | Flat | Rough |" in md
     assert "Unfinished runs (their logged rows are used): ecim/rough/seed2 (30/40)" in md
     assert "Runs without evaluations (metrics missing, Steps-to-R* censored at 0): ecim/rough/seed2." in md
@@ -289,18 +290,18 @@ def test_missing_variants_and_terrains(tmp_path):
 
 def test_terrains_may_differ_in_iterations_but_not_within_one(tmp_path):
     """A plan may stop flat ground earlier (the evidence set: 500 against 1000 iterations); the
-    statement gives each terrain's size, and each terrain's final window is its own."""
+    statement gives each terrain's size, and every terrain's final window is its last FINAL evaluations."""
     for s in (1, 2):
         for v in ("ppo", "ecim"):
             write_run(tmp_path, v, "flat", s, iterations=20, planned=20)
             write_run(tmp_path, v, "rough", s)
-    md = R.build_report(tmp_path).read_text()
+    md = R.build_report(tmp_path, final_evals=FINAL).read_text()
     line = md.splitlines()[2]
     assert (f"each run is {ENVS} robots × {STEPS} steps × 20 iterations = {ENVS * STEPS * 20:,} env steps on flat, "
             f"{IT} iterations = {ENVS * STEPS * IT:,} env steps on rough;") in line
     assert "Unfinished runs" not in md
     per_run = {(r["variant"], r["terrain"], r["seed"]): r for r in _csv(tmp_path / "report/tables/per_run.csv")}
-    assert float(per_run["ppo", "flat", "2"]["reward"]) == pytest.approx((20 + 8) / 40)  # window (18, 20]
+    assert float(per_run["ppo", "flat", "2"]["reward"]) == pytest.approx((19 + 8) / 40)  # evaluations 18 and 20
     write_run(tmp_path, "ecim_minus_mcrf", "flat", 1)  # 40 iterations where the others have 20
     with pytest.raises(ValueError, match="runs on flat under .* use different iterations \\[20, 40\\]"):
         R.build_report(tmp_path)
@@ -319,7 +320,7 @@ def test_table2_estimate_is_the_paired_one_when_seed_sets_differ(tmp_path):
         write_run(tmp_path, "ppo", "flat", s)
     for s in (1, 2):
         write_run(tmp_path, "ecim", "flat", s)
-    a = A.analyse(load_runs(tmp_path))
+    a = A.analyse(load_runs(tmp_path), final_evals=FINAL)
     row = next(r for r in A.table2(a) if r["key"] == "reward" and r["group"] == "overall")
     ppo12 = np.mean([(39 + 8 * (s - 1)) / 40 for s in (1, 2)])  # finals 0.975, 1.175 (evaluations 38, 40)
     assert row["ours"] == pytest.approx(100 * (1.2 - ppo12) / ppo12)  # ECIM's finals are 1.2, 1.2
@@ -354,10 +355,12 @@ def test_bad_results_dirs_give_clear_errors(tmp_path):
 
 def test_final_return_is_one_rule_over_the_evaluations(tmp_path):
     d = write_run(tmp_path, "ppo", "flat", 2)
-    assert A.run_final_return(d) == pytest.approx(47 / 40)  # mean of the evaluations at 38 and 40
-    assert A.final_window([10, 20, 30, 40], 40, 0.1).tolist() == [False, False, False, True]
-    assert A.final_window([950, 1000], 1000, 0.1).tolist() == [True, True]
-    assert A.final_window([900, 950, 1000], 1000, 0.1).tolist() == [False, True, True]
+    assert A.run_final_return(d, 2) == pytest.approx(47 / 40)  # mean of the evaluations at 38 and 40
+    assert A.run_final_return(d) == pytest.approx((44 + 46 + 48) / 3 / 40)  # the default: the last 3 (36, 38, 40)
+    # the same number of evaluations whatever the budget
+    assert A.final_window([10, 20, 30, 40]).tolist() == [False, True, True, True]
+    assert A.final_window([900, 950, 1000], 1).tolist() == [False, False, True]
+    assert A.final_window([50, 100], 3).tolist() == [True, True]  # fewer than k: all of them
 
 
 def test_finished_only_leaves_out_unfinished_runs_and_names_them(tmp_path):
@@ -385,7 +388,7 @@ def test_the_cross_terrain_std_claim_compares_over_the_terrains_both_variants_ha
             write_run(tmp_path, v, t, s, pitch=p, torque=q)
     for s in (1, 2):
         write_run(tmp_path, "ppo", "stairs_up", s, pitch=0.30, torque=0.3)
-    R.build_report(tmp_path)
+    R.build_report(tmp_path, final_evals=FINAL)
     row = next(r for r in _csv(tmp_path / "report/tables/claims.csv")
                if r["claim"] == "ECIM has the lowest cross-terrain Std of Pitch RMS")
     assert row["ours"] == "ppo 0.0100, ecim 0.0075" and row["terrains"] == "flat, rough"
@@ -429,3 +432,23 @@ def test_a_supported_direction_with_the_papers_size_outside_says_so():
     assert R._verdict_text({**base, "paper_in_interval": "yes"}) == "**supported**"
     assert R._verdict_text(dict(verdict="not resolved", why="interval spans zero")) == (
         "**not resolved** (interval spans zero)")
+
+
+def test_resolved_claims_are_shown_under_the_last_1_2_and_3_evaluations(tmp_path):
+    """Two seeds where ECIM's pitch is far below PPO's in every evaluation: a resolved claim, listed under
+    each final window; without a resolved claim there is no section."""
+    for s in (1, 2):
+        write_run(tmp_path, "ppo", "flat", s, pitch=0.2 + 0.001 * s)
+        write_run(tmp_path, "ecim", "flat", s, pitch=0.05 + 0.002 * s)
+    md = R.build_report(tmp_path, final_evals=FINAL).read_text()
+    rows = _csv(tmp_path / "report/tables/window_sensitivity.csv")
+    assert rows and all(r["verdict_last1"] and r["verdict_last3"] for r in rows)
+    assert "## Sensitivity to the final window" in md and "| Claim | last 1 | last 2 | last 3 |" in md
+    assert any("Pitch" in r["claim"] for r in rows)
+
+
+def test_no_resolved_claim_means_no_sensitivity_section(results):
+    root, md = results
+    rows = _csv(root / "report/tables/claims.csv")
+    assert all(r["verdict"] == "not resolved" for r in rows)  # the synthetic set resolves nothing
+    assert "Sensitivity to the final window" not in md.read_text()

@@ -6,6 +6,7 @@ import math
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 from conftest import ROOT
 
@@ -76,8 +77,9 @@ def test_sweep_runs_every_point_and_ranks_by_the_final_evaluation(tmp_path):
         assert cfg["ecim"]["beta_max"] == p["ecim.beta_max"] and cfg["env"]["push_robots"] is False
         assert cfg["ecim"]["lambda_T"] == pytest.approx(p["lambda"])
         with open(run / "eval.csv") as f:
-            last = list(csv.DictReader(f))[-1]
-        assert int(last["iteration"]) == 3 and float(last["reward"]) == p["reward"]  # the final evaluation
+            evals = list(csv.DictReader(f))
+        assert int(evals[-1]["iteration"]) == 3  # the final value: the mean of the last (up to 3) evaluations
+        assert p["reward"] == pytest.approx(np.mean([float(e["reward"]) for e in evals[-3:]]))
         assert all(math.isfinite(p[k]) for k in S.EVAL_COLUMNS)
     assert [p["reward"] for p in ranked] == sorted((p["reward"] for p in ranked), reverse=True)
     md = (tmp_path / "sweep.md").read_text()
