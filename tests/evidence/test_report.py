@@ -447,8 +447,9 @@ def test_resolved_claims_are_shown_under_the_last_1_2_and_3_evaluations(tmp_path
     assert any("Pitch" in r["claim"] for r in rows)
 
 
-def test_no_resolved_claim_means_no_sensitivity_section(results):
-    root, md = results
-    rows = _csv(root / "report/tables/claims.csv")
-    assert all(r["verdict"] == "not resolved" for r in rows)  # the synthetic set resolves nothing
-    assert "Sensitivity to the final window" not in md.read_text()
+def test_no_resolved_claim_means_no_sensitivity_section(tmp_path):
+    for v in ("ppo", "ecim"):
+        write_run(tmp_path, v, "flat", 1)  # one seed each: anecdotes, nothing resolved
+    md = R.build_report(tmp_path, final_evals=FINAL).read_text()
+    assert all(r["verdict"] == "not resolved" for r in _csv(tmp_path / "report/tables/claims.csv"))
+    assert "Sensitivity to the final window" not in md
