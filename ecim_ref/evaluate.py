@@ -137,7 +137,16 @@ def make_evaluator(out_dir=None):
         ac.train(was_training)
         return {"iteration": trainer.iteration, "env_steps": trainer.env_steps, **row}
 
+    evaluator.settings_for = evaluation_settings  # settings_for(budget): the run's config.json records them
     return evaluator
+
+
+def evaluation_settings(budget) -> dict:
+    """What a run's periodic evaluations are: the environment seed, the fixed commands cycled over the
+    episodes, episodes and seconds, how often, and the training conditions switched off (config.EVAL_OFF)."""
+    return dict(seed=EVAL_SEED, episodes=budget.eval_episodes, seconds=budget.eval_seconds, every=budget.eval_every,
+                commands=[list(DEFAULT_COMMANDS[i % len(DEFAULT_COMMANDS)]) for i in range(budget.eval_episodes)],
+                switched_off=dict(EVAL_OFF), policy="deterministic (the actor's mean action)")
 
 
 def load_policy(path):

@@ -181,14 +181,17 @@ class Trainer:
                         config=C.to_dict(self.cfg)), buf)
         atomic_write_bytes(self.out / POLICY, buf.getvalue())
 
-    def write_config(self) -> None:
+    def write_config(self, evaluation: dict | None = None) -> None:
         """OUT/config.json: the configuration, the resolved budget and the code version. A run
         resumed from a checkpoint keeps the commit it started at under `code` and appends
         {iteration, commit, dirty} of this resume to `resumed`, so a run trained over several
-        commits (resumed processes) says so."""
+        commits (resumed processes) says so. `evaluation`: how the periodic evaluations are made (the
+        evaluator's `settings_for(budget)`), recorded under "evaluation"."""
         self.out.mkdir(parents=True, exist_ok=True)
         d = C.to_dict(self.cfg)
         d["resolved_budget"] = C.to_dict(self.budget)
+        if evaluation is not None:
+            d["evaluation"] = evaluation
         d["code"], resumed = code_version(), []
         old = self.out / CONFIG
         if self.iteration > 0 and old.is_file():
@@ -242,7 +245,8 @@ def train(cfg: C.TrainConfig, out_dir: Path, resume: bool = False, progress: boo
     trainer = Trainer(cfg, out_dir)
     if resume and ck.exists():
         trainer.load_state_dict(load_checkpoint(ck))
-    trainer.write_config()
+    settings_for = getattr(evaluator, "settings_for", None)  # how the evaluator evaluates, for config.json
+    trainer.write_config(settings_for(trainer.budget) if settings_for else None)
     b = trainer.budget
     done_here = 0
     bar = tqdm(total=b.iterations, initial=trainer.iteration, disable=not progress, dynamic_ncols=True,

@@ -92,6 +92,21 @@ def test_config_records_the_machine_and_library_versions(tmp_path):
     assert m["python"] == "%d.%d.%d" % sys.version_info[:3] and m["cpu"] and m["arch"]
 
 
+def test_config_records_how_the_run_is_evaluated_and_still_loads(tmp_path):
+    import json
+    from ecim_ref.evaluate import DEFAULT_COMMANDS, EVAL_SEED, make_evaluator
+    from ecim_ref.settings import load_config
+    cfg = _cfg("ppo", "flat")
+    train(cfg, tmp_path, progress=False, stop_after=1, evaluator=make_evaluator(tmp_path))
+    ev = json.loads((tmp_path / "config.json").read_text())["evaluation"]
+    b = cfg.resolved_budget()
+    assert ev["seed"] == EVAL_SEED and (ev["episodes"], ev["seconds"], ev["every"]) == (
+        b.eval_episodes, b.eval_seconds, b.eval_every)
+    assert ev["commands"][0] == list(DEFAULT_COMMANDS[0]) and len(ev["commands"]) == b.eval_episodes
+    assert ev["switched_off"]["push_robots"] is False and ev["switched_off"]["add_noise"] is False
+    assert load_config(tmp_path) == cfg  # a derived key: the configuration reads back the same
+
+
 def test_resume_of_a_committed_run_without_checkpoint_trains_nothing(tmp_path):
     """A committed run keeps its slim policy, not its checkpoint: `train --resume` (the --plan
     commands) must leave it as it is, and must refuse to overwrite a partial run's logs."""
