@@ -9,8 +9,11 @@
 #                                  --out DIR --resume` per line, train nothing (GNU parallel, Slurm job arrays)
 # --standard (the default) re-creates the evidence set; OUT defaults to results/<budget>
 # (results/quick with --quick). Interrupt at will: the same command resumes. Bad input: one
-# line `error: ...`, exit 2. The first run sets up ./.venv (scripts/setup_venv.sh).
+# line `error: ...`, exit 2. The first run sets up ./.venv (scripts/setup_venv.sh); with ECIM_PY set,
+# that Python runs it as it is (the tests do this: they install nothing).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
-source "$ROOT/scripts/setup_venv.sh"
+if [ -z "${ECIM_PY:-}" ]; then
+    source "$ROOT/scripts/setup_venv.sh"
+fi
 exec "$ECIM_PY" -c "import sys; from ecim_ref.evidence.reproduce import main; sys.exit(main())" "$@"

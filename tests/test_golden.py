@@ -5,7 +5,7 @@ import pytest
 import golden
 from ecim_ref.config import VARIANTS
 
-pytestmark = pytest.mark.mujoco
+pytestmark = [pytest.mark.mujoco, pytest.mark.slow]
 
 
 @pytest.mark.parametrize("variant", VARIANTS)

@@ -13,7 +13,7 @@ from ecim_ref.evaluate import make_evaluator
 from ecim_ref.run_folder import CHECKPOINT, METRICS, CheckpointError, load_checkpoint
 from ecim_ref.train import train
 
-pytestmark = pytest.mark.mujoco
+pytestmark = [pytest.mark.mujoco, pytest.mark.slow]
 
 ROOT = Path(__file__).resolve().parents[1]
 

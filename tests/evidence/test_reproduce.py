@@ -5,7 +5,9 @@ evaluation, provenance check) and --tiny."""
 
 import dataclasses
 import json
+import os
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -14,14 +16,18 @@ from ecim_ref import config as C
 from ecim_ref.evidence.plan import make_plan
 from ecim_ref.evidence.reproduce import reproduce
 
+pytestmark = pytest.mark.slow  # end-to-end runs of reproduce.sh
+
 ROOT = Path(__file__).resolve().parents[2]
 FIGS = ["fig5_reward_curves.png", "fig6_reward_heatmaps.png", "fig7_pitch_rms.png", "fig8_joint_acc_rms.png",
         "fig9_torque_rms.png"]
 
 
 def _sh(*args):
+    """reproduce.sh with the interpreter that runs the tests (ECIM_PY): it installs nothing."""
+    env = {**os.environ, "ECIM_PY": sys.executable}
     return subprocess.run(["bash", str(ROOT / "reproduce.sh"), *map(str, args)], capture_output=True, text=True,
-                          timeout=300, cwd=ROOT)
+                          timeout=300, cwd=ROOT, env=env)
 
 
 def _quiet(*_):
