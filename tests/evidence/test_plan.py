@@ -44,6 +44,7 @@ def test_the_evidence_plan_commands_carry_each_terrains_settings(capsys, tmp_pat
 
 
 @pytest.mark.mujoco
+@pytest.mark.slow
 def test_two_planned_runs_in_two_directories_merge_into_one_report(capsys, tmp_path):
     dirs = {"ppo": tmp_path / "machine1", "ecim": tmp_path / "machine2"}
     for variant, out in dirs.items():

@@ -63,6 +63,7 @@ def _sweep(out, *args):
 
 
 @pytest.mark.mujoco
+@pytest.mark.slow
 def test_sweep_runs_every_point_and_ranks_by_the_final_evaluation(tmp_path):
     r = _sweep(tmp_path, "--grid", "ecim.beta_max=0.01,0.04", "--grid", "lambda=0,0.02",
                "--set", "env.push_robots=false")
