@@ -17,6 +17,7 @@ import sys
 from pathlib import Path
 
 from ecim_ref.media import gait as G
+from ecim_ref.settings import command_arg
 from ecim_ref.config import VARIANTS
 from ecim_ref.files import atomic_write_bytes
 
@@ -30,7 +31,7 @@ def main(argv=None) -> int:
     p.add_argument("--diagrams", type=Path, default=None)
     a = p.parse_args(argv)
     try:
-        command = G._command(a.command)
+        command = command_arg(a.command)
     except argparse.ArgumentTypeError as e:
         print(f"error: --command: {e}", file=sys.stderr)
         return 2
