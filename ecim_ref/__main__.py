@@ -61,7 +61,7 @@ class Evaluate:
     @staticmethod
     def add_arguments(e) -> None:
         from .config import TrainConfig
-        from .settings import command_arg, engine_arguments, positive_float, positive_int
+        from .arguments import command_arg, engine_arguments, positive_float, positive_int
         e.add_argument("checkpoint", type=Path)
         e.add_argument("--terrain", default=None, help="default: the checkpoint's")
         e.add_argument("--command", type=command_arg, action="append",
@@ -94,7 +94,7 @@ class Bench:
     @staticmethod
     def add_arguments(b) -> None:
         from .config import TrainConfig
-        from .settings import engine_arguments, non_negative_float, positive_float, positive_int
+        from .arguments import engine_arguments, non_negative_float, positive_float, positive_int
         b.add_argument("what", choices=["env", "train", "actuator", "robust"])
         b.add_argument("--policy", type=Path, help="robust: the checkpoint.pt or policy.pt to push around")
         b.add_argument("--robots", type=positive_int, default=256, help="robust: robots (default 256)")
@@ -220,7 +220,7 @@ class Report:
 
     @staticmethod
     def add_arguments(r) -> None:
-        from .settings import positive_int
+        from .arguments import positive_int
         r.add_argument("results", type=Path, nargs="+",
                        help="a folder holding runs/<variant>/<terrain>/seed<k>/; several are merged into one "
                             "report (a run in two of them is an error)")
@@ -284,7 +284,7 @@ def build_parser(argv=None) -> argparse.ArgumentParser:
     """The parser; only the command named in argv (if any) gets its options, so
     that parsing imports no other command's module."""
     argv = sys.argv[1:] if argv is None else list(argv)
-    from .settings import OneLineParser
+    from .arguments import OneLineParser
     p = OneLineParser(prog="python -m ecim_ref",
                                 description="ECIM's reference implementation on a vectorised MuJoCo ANYmal C; "
                                             "`python -m ecim_ref COMMAND --help` for a command's options.")

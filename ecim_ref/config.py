@@ -19,8 +19,36 @@ them.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
-from typing import Literal, Tuple
+from typing import Annotated, Literal, Tuple
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """The valid range of a numeric field, written in its annotation (`Annotated[float, Bounds(0)]`);
+    `settings.validate` checks it (and that a float is finite)."""
+
+    low: float
+    high: float = math.inf
+    open_low: bool = False
+    """True: `low` itself is outside the range."""
+
+    def holds(self, v) -> bool:
+        return (v > self.low if self.open_low else v >= self.low) and v <= self.high
+
+    def __str__(self) -> str:
+        if self.high == math.inf:
+            return f"{'>' if self.open_low else '>='} {self.low:g}"
+        return f"in {'(' if self.open_low else '['}{self.low:g}, {self.high:g}]"
+
+
+Positive = Annotated[float, Bounds(0, open_low=True)]
+NonNegative = Annotated[float, Bounds(0)]
+Fraction = Annotated[float, Bounds(0, 1, open_low=True)]
+Probability = Annotated[float, Bounds(0, 1)]
+NonNegativeInt = Annotated[int, Bounds(0)]
+AtLeastOne = Annotated[int, Bounds(1)]
 
 
 @dataclass
@@ -57,9 +85,9 @@ class RewardScales:
 class EnvConfig:
     """The ANYmal C velocity-tracking task (legged_gym's, on MuJoCo)."""
 
-    sim_dt: float = 0.0025
+    sim_dt: Positive = 0.0025
     """physics time step in seconds (legged_gym: 0.005; the contact study in PAPER_NOTES.md chose 0.0025)."""
-    decimation: int = 8
+    decimation: AtLeastOne = 8
     """physics steps per policy step (50 Hz policy: sim_dt * decimation = 0.02 s)."""
     haa_stop: bool = False
     """keep Menagerie's hip-abduction range (-0.72 ... 0.49, mirrored) as a joint stop; legged_gym's URDF has none."""
@@ -67,17 +95,17 @@ class EnvConfig:
     """base mass and inertia: "legged_gym" (26.37 kg, the URDF's base with every fixed link) or "menagerie" (19.20 kg)."""
     actuator: Literal["lagged_pd", "pd"] = "lagged_pd"
     """"lagged_pd": PD on a first-order torque lag at every physics step (actuator.py, the ANYdrive's measured response); "pd": MuJoCo's position actuator, kp 80, kv 2."""
-    actuator_kp: float = 80.0
+    actuator_kp: NonNegative = 80.0
     """stiffness of the lagged PD law, N m/rad."""
-    actuator_kd: float = 4.5
+    actuator_kd: NonNegative = 4.5
     """damping of the lagged PD law, N m s/rad."""
-    actuator_lag_s: float = 0.0084
+    actuator_lag_s: NonNegative = 0.0084
     """time constant of the torque lag, s (45 % of a torque step after 5 ms)."""
-    joint_damping: float = 0.0
+    joint_damping: NonNegative = 0.0
     """passive damping of every joint, N m s/rad (legged_gym's URDF: 0; Menagerie: 1)."""
-    joint_frictionloss: float = 0.0
+    joint_frictionloss: NonNegative = 0.0
     """dry friction of every joint, N m (legged_gym's URDF: 0; Menagerie: 0.1)."""
-    joint_armature: float = 0.0
+    joint_armature: NonNegative = 0.0
     """rotor inertia added to every joint, kg m^2."""
     foot_solref: Tuple[float, ...] = (0.01, 2.0)
     """MuJoCo solref (time constant s, damping ratio) of the feet's contacts (the contact study, PAPER_NOTES.md)."""
@@ -85,49 +113,49 @@ class EnvConfig:
     """MuJoCo solimp of the feet's contacts."""
     cone: Literal["pyramidal", "elliptic"] = "elliptic"
     """MuJoCo friction cone: "pyramidal" or "elliptic"."""
-    impratio: float = 100.0
+    impratio: Annotated[float, Bounds(1)] = 100.0
     """MuJoCo impratio (friction-to-normal impedance ratio; elliptic cones only)."""
-    noslip_iterations: int = 0
+    noslip_iterations: NonNegativeInt = 0
     """MuJoCo noslip solver iterations (0: off)."""
-    episode_length_s: float = 20.0
+    episode_length_s: Positive = 20.0
     """episode length before a time-out, seconds."""
-    action_scale: float = 0.5
+    action_scale: Positive = 0.5
     """joint target = default angle + action_scale * action."""
-    clip_actions: float = 100.0
+    clip_actions: Positive = 100.0
     """actions are clipped to +-clip_actions (legged_gym)."""
-    tracking_sigma: float = 0.25
+    tracking_sigma: Positive = 0.25
     """sigma of the exponential tracking rewards."""
     only_positive_rewards: bool = True
     """clip the per-step total reward at zero before the termination term (legged_gym)."""
-    feet_air_time_target: float = 0.5
+    feet_air_time_target: NonNegative = 0.5
     """seconds of air time that the feet-air-time term rewards beyond."""
     command_ranges: Tuple[Tuple[float, float], ...] = ((-1.0, 1.0), (-1.0, 1.0), (-1.0, 1.0), (-3.14159, 3.14159))
     """uniform ranges of (vx m/s, vy m/s, yaw rate rad/s, heading rad)."""
     heading_command: bool = True
     """derive the yaw-rate command from a heading command: clip(0.5 * heading error, -1, 1)."""
-    resampling_time_s: float = 10.0
+    resampling_time_s: Positive = 10.0
     """seconds between command resamplings."""
-    min_command_norm: float = 0.2
+    min_command_norm: NonNegative = 0.2
     """|v_cmd_xy| below this is set to zero (legged_gym)."""
-    terminate_tilt_rad: float = 0.0
+    terminate_tilt_rad: NonNegative = 0.0
     """terminate when the base tilts more than this from upright, rad; 0: off (legged_gym ends episodes on base contact only)."""
-    base_contact_force: float = 1.0
+    base_contact_force: Positive = 1.0
     """terminate when the base touches anything with more than this force, N."""
     curriculum: bool = True
     """legged_gym's terrain curriculum over the rows of the terrain grid."""
-    max_init_terrain_level: int = 5
+    max_init_terrain_level: NonNegativeInt = 5
     """robots start on a random row in [0, max_init_terrain_level]."""
-    num_rows: int = 10
+    num_rows: AtLeastOne = 10
     """terrain rows (difficulty levels)."""
-    num_cols: int = 4
+    num_cols: AtLeastOne = 4
     """terrain columns (replicas of the terrain type)."""
-    tile_size: float = 8.0
+    tile_size: Positive = 8.0
     """side of one terrain tile, metres."""
     randomize_reset: bool = False
     """legged_gym's reset randomisation (xy offset, base velocity, joint angles x U(0.5, 1.5)); off: one identical initial pose (paper Sec. 4.1)."""
-    ground_friction: float = 1.0
+    ground_friction: Positive = 1.0
     """friction of the terrain (legged_gym's static friction 1.0)."""
-    foot_friction: float = 0.8
+    foot_friction: Positive = 0.8
     """the feet's own friction when it is not randomised; a foot-ground contact gets the mean of the two (PhysX's average rule)."""
     randomize_friction: bool = True
     """draw each robot's foot friction from friction_range once, at construction (legged_gym)."""
@@ -139,13 +167,13 @@ class EnvConfig:
     """kg added to the base by randomize_base_mass."""
     push_robots: bool = True
     """every push_interval_s, set every robot's base xy velocity to a random value (legged_gym)."""
-    push_interval_s: float = 15.0
+    push_interval_s: Positive = 15.0
     """seconds between pushes."""
-    max_push_vel_xy: float = 1.0
+    max_push_vel_xy: NonNegative = 1.0
     """pushed base xy velocities are uniform in +-this, m/s."""
     add_noise: bool = True
     """add legged_gym's uniform observation noise (training only; evaluation turns it off)."""
-    noise_level: float = 1.0
+    noise_level: NonNegative = 1.0
     """multiplier of the per-term noise scales."""
     rewards: RewardScales = field(default_factory=RewardScales)
     """reward scales."""
@@ -159,31 +187,31 @@ class PPOConfig:
     """actor MLP hidden sizes (ELU)."""
     critic_hidden: Tuple[int, ...] = (512, 256, 128)
     """critic MLP hidden sizes (ELU)."""
-    init_std: float = 1.0
+    init_std: Positive = 1.0
     """initial action standard deviation (state-independent)."""
-    gamma: float = 0.99
+    gamma: Fraction = 0.99
     """discount factor (Table 1's "0.01" read as a misprint; PAPER_NOTES.md)."""
-    lam: float = 0.95
+    lam: Probability = 0.95
     """GAE lambda."""
-    clip_param: float = 0.2
+    clip_param: Positive = 0.2
     """epsilon of the clipped surrogate, eq. (2) (Table 1)."""
-    value_loss_coef: float = 1.0
+    value_loss_coef: NonNegative = 1.0
     """c1 in eq. (4)."""
     use_clipped_value_loss: bool = True
     """clip the value loss as rsl_rl does."""
-    entropy_coef: float = 0.005
+    entropy_coef: NonNegative = 0.005
     """constant entropy bonus of plain PPO (legged_gym's 0.01 lost to 0.005 in the grid search, PAPER_NOTES.md)."""
-    num_learning_epochs: int = 5
+    num_learning_epochs: AtLeastOne = 5
     """epochs per update (Table 1)."""
-    num_mini_batches: int = 4
+    num_mini_batches: AtLeastOne = 4
     """minibatches per epoch (Table 1: 98304 / 24576)."""
-    learning_rate: float = 1e-3
+    learning_rate: Positive = 1e-3
     """initial Adam learning rate."""
     schedule: Literal["adaptive", "fixed"] = "adaptive"
     """"adaptive" (KL-based, rsl_rl) or "fixed"."""
-    desired_kl: float = 0.01
+    desired_kl: Positive = 0.01
     """target KL of the adaptive schedule (Table 1)."""
-    max_grad_norm: float = 1.0
+    max_grad_norm: Positive = 1.0
     """gradient-norm clip."""
 
 
@@ -200,35 +228,35 @@ class ECIMConfig:
     """intrinsic rewards (Sec. 3.3)."""
     entropy_schedule: Literal["decay", "paper", "constant"] = "decay"
     """beta_t schedule: "decay" (matches the text), "paper" (eq. (6) literally) or "constant"."""
-    beta_max: float = 0.005
+    beta_max: NonNegative = 0.005
     """largest entropy coefficient (the grid search's best; 0.02 and above collapse learning, PAPER_NOTES.md)."""
-    beta_min: float = 0.001
+    beta_min: NonNegative = 0.001
     """smallest entropy coefficient (decay schedule)."""
-    tau: int = 200
+    tau: AtLeastOne = 200
     """moving-average window of completed-episode returns, eq. (5)."""
-    R_max: float = 0.0
+    R_max: NonNegative = 0.0
     """maximum discounted episode return; 0 = derive from the reward scales."""
-    lambda_T: float = 0.003
+    lambda_T: NonNegative = 0.003
     """weight of the temporal smoothness loss L_T, eq. (10) (the grid search's best of 0, 0.003, 0.01, 0.03)."""
-    lambda_S: float = 0.015
+    lambda_S: NonNegative = 0.015
     """weight of the spatial smoothness loss L_S, eq. (10) (scaled with lambda_T in the grid search)."""
-    sigma: float = 0.05
+    sigma: NonNegative = 0.05
     """std of the observation perturbation of L_S, in observation units."""
-    mcrf_subsample: float = 0.25
+    mcrf_subsample: Fraction = 0.25
     """fraction of each minibatch on which L_T and L_S are estimated (cost control)."""
-    eta_icm: float = 0.002
+    eta_icm: NonNegative = 0.002
     """ICM reward weight, eq. (11) (0.02 swamped the early task reward, PAPER_NOTES.md)."""
-    eta_rnd: float = 0.002
+    eta_rnd: NonNegative = 0.002
     """RND reward weight, eq. (12)."""
-    eta_cnt: float = 0.0005
+    eta_cnt: NonNegative = 0.0005
     """pseudo-count reward weight, eq. (14)."""
     pseudo_count_form: Literal["bellemare", "paper"] = "bellemare"
     """eq. (13): "bellemare" (Bellemare et al. 2016) or "paper" (as printed)."""
     novelty_state: Literal["proprio", "proprio+scan", "scan"] = "proprio+scan"
     """state used for novelty: "proprio", "proprio+scan" or "scan"."""
-    intrinsic_lr: float = 1e-3
+    intrinsic_lr: Positive = 1e-3
     """learning rate of the ICM and RND networks."""
-    intrinsic_epochs: int = 1
+    intrinsic_epochs: AtLeastOne = 1
     """passes over the rollout to train ICM and RND per iteration."""
 
 
@@ -325,17 +353,17 @@ class TrainConfig:
     """one of VARIANTS."""
     terrain: Literal[TERRAINS] = "flat"
     """terrain name (TERRAINS)."""
-    seed: int = 1
+    seed: NonNegativeInt = 1
     """root seed; every random stream derives from it."""
     budget: Literal[tuple(BUDGETS)] = "standard"
     """name of the budget in BUDGETS."""
-    num_envs: int = 0
+    num_envs: NonNegativeInt = 0
     """override of the budget's robots (0: the budget's)."""
-    iterations: int = 0
+    iterations: NonNegativeInt = 0
     """override of the budget's iterations (0: the budget's)."""
-    nthread: int = 2
+    nthread: AtLeastOne = 2
     """physics threads of mujoco.batch.Batch."""
-    torch_threads: int = 2
+    torch_threads: AtLeastOne = 2
     """torch intra-op threads."""
     device: str = "cpu"
     """torch device ("cpu", "cuda", ...)."""

@@ -12,7 +12,6 @@ command line never restates a default. Standard library only.
 
 from __future__ import annotations
 
-import argparse
 import ast
 import copy
 import dataclasses
@@ -25,7 +24,7 @@ import types
 import typing
 from pathlib import Path
 
-from .config import ENGINES, PRE_PLANT, ECIMConfig, RewardScales, TrainConfig, variant_config
+from .config import ENGINES, PRE_PLANT, Bounds, ECIMConfig, RewardScales, TrainConfig, variant_config
 
 
 # ---------------------------------------------------------------------------
@@ -328,31 +327,21 @@ def _check_types(obj, prefix: str) -> None:
             _check_types(v, where + ".")
 
 
-_POS, _NONNEG = (lambda v: v > 0, "> 0"), (lambda v: v >= 0, ">= 0")
-_AT_LEAST_1 = (lambda v: v >= 1, ">= 1")
-_UNIT = (lambda v: 0 < v <= 1, "in (0, 1]")
-RANGES = {
-    "seed": _NONNEG, "num_envs": _NONNEG, "iterations": _NONNEG, "nthread": _AT_LEAST_1,
-    "torch_threads": _AT_LEAST_1,
-    "env.sim_dt": _POS, "env.decimation": _AT_LEAST_1, "env.episode_length_s": _POS, "env.action_scale": _POS,
-    "env.clip_actions": _POS, "env.tracking_sigma": _POS, "env.feet_air_time_target": _NONNEG,
-    "env.resampling_time_s": _POS, "env.min_command_norm": _NONNEG, "env.terminate_tilt_rad": _NONNEG,
-    "env.base_contact_force": _POS, "env.max_init_terrain_level": _NONNEG, "env.num_rows": _AT_LEAST_1,
-    "env.num_cols": _AT_LEAST_1, "env.tile_size": _POS, "env.ground_friction": _POS, "env.foot_friction": _POS,
-    "env.push_interval_s": _POS, "env.max_push_vel_xy": _NONNEG, "env.noise_level": _NONNEG,
-    "env.actuator_kp": _NONNEG, "env.actuator_kd": _NONNEG, "env.actuator_lag_s": _NONNEG,
-    "env.joint_damping": _NONNEG, "env.joint_frictionloss": _NONNEG, "env.joint_armature": _NONNEG,
-    "env.impratio": (lambda v: v >= 1, ">= 1"), "env.noslip_iterations": _NONNEG,
-    "ppo.init_std": _POS, "ppo.gamma": _UNIT, "ppo.lam": (lambda v: 0 <= v <= 1, "in [0, 1]"),
-    "ppo.clip_param": _POS, "ppo.value_loss_coef": _NONNEG, "ppo.entropy_coef": _NONNEG,
-    "ppo.num_learning_epochs": _AT_LEAST_1, "ppo.num_mini_batches": _AT_LEAST_1, "ppo.learning_rate": _POS,
-    "ppo.desired_kl": _POS, "ppo.max_grad_norm": _POS,
-    "ecim.beta_max": _NONNEG, "ecim.beta_min": _NONNEG, "ecim.tau": _AT_LEAST_1, "ecim.R_max": _NONNEG,
-    "ecim.lambda_T": _NONNEG, "ecim.lambda_S": _NONNEG, "ecim.sigma": _NONNEG, "ecim.mcrf_subsample": _UNIT,
-    "ecim.eta_icm": _NONNEG, "ecim.eta_rnd": _NONNEG, "ecim.eta_cnt": _NONNEG, "ecim.intrinsic_lr": _POS,
-    "ecim.intrinsic_epochs": _AT_LEAST_1,
-}
-"""Range of each numeric field that has one (validate); floats must also be finite."""
+def _ranges(cls=TrainConfig, prefix: str = "") -> dict:
+    """{field: its Bounds} of every field annotated `Annotated[..., Bounds(...)]` in the config dataclasses."""
+    out = {}
+    for name, tp in typing.get_type_hints(cls, include_extras=True).items():
+        bounds = [m for m in getattr(tp, "__metadata__", ()) if isinstance(m, Bounds)]
+        group = _group_of(tp)
+        if bounds:
+            out[prefix + name] = bounds[0]
+        elif group is not None:
+            out.update(_ranges(group, f"{prefix}{name}."))
+    return out
+
+
+RANGES = _ranges()
+"""The Bounds of each numeric field that has one, read from its annotation in config.py (validate)."""
 
 
 def validate(cfg: TrainConfig) -> TrainConfig:
@@ -372,11 +361,11 @@ def validate(cfg: TrainConfig) -> TrainConfig:
             continue
         if value(name) not in valid:
             raise ValueError(f"unknown {name} {value(name)!r}; valid: {', '.join(valid)}")
-    for name, (ok, what) in RANGES.items():
+    for name, bounds in RANGES.items():
         if name.startswith("ecim.") and cfg.ecim is None:
             continue
-        if not ok(value(name)):
-            raise ValueError(f"{name} must be {what}, got {value(name)!r}")
+        if not bounds.holds(value(name)):
+            raise ValueError(f"{name} must be {bounds}, got {value(name)!r}")
     if not re.fullmatch(r"cpu|cuda(:\d+)?|mps", cfg.device):
         raise ValueError(f"device must be cpu, cuda, cuda:N or mps, got {cfg.device!r}")
     if cfg.engine not in ENGINES:
@@ -502,61 +491,3 @@ def config_from_args(args, shorthands=(), defaults: TrainConfig | None = None,
     sets = [f"{n}={getattr(args, n)}" for n in shorthands if getattr(args, n, None) is not None]
     cfg = apply_overrides(defaults or TrainConfig(), sets + list(getattr(args, "set", [])), ppo_skips_ecim)
     return validate(cfg)
-
-
-# --------------------------------------------------------------------------- command-line values
-class OneLineParser(argparse.ArgumentParser):
-    """argparse whose errors (an unknown option, a bad value) are one line `error: ...`, exit 2."""
-
-    def error(self, message):
-        self.exit(2, f"error: {message}\n")
-
-
-def command_arg(text: str) -> tuple[float, float, float]:
-    """An argparse type: a velocity command `vx,vy,yaw_rate` of three finite numbers (m/s, m/s, rad/s)."""
-    try:
-        c = tuple(float(x) for x in text.split(","))
-    except ValueError:
-        c = ()
-    if len(c) != 3 or not all(math.isfinite(x) for x in c):
-        raise argparse.ArgumentTypeError(f"a command is vx,vy,yaw_rate (three finite numbers), got {text!r}")
-    return c
-
-
-def _finite(text: str, lowest: float, strict: bool, what: str) -> float:
-    try:
-        x = float(text)
-    except ValueError:
-        x = math.nan
-    if not (math.isfinite(x) and (x > lowest if strict else x >= lowest)):
-        raise argparse.ArgumentTypeError(f"must be a {what} number, got {text!r}")
-    return x
-
-
-def positive_float(text: str) -> float:
-    """An argparse type: a finite number > 0."""
-    return _finite(text, 0.0, True, "positive")
-
-
-def non_negative_float(text: str) -> float:
-    """An argparse type: a finite number >= 0."""
-    return _finite(text, 0.0, False, "non-negative")
-
-
-def positive_int(text: str) -> int:
-    """An argparse type: an integer >= 1."""
-    try:
-        n = int(text)
-    except ValueError:
-        n = 0
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
-    return n
-
-
-def engine_arguments(p) -> None:
-    """--device and --engine of the commands that build an environment without a TrainConfig."""
-    p.add_argument("--device", default="cpu", help="torch device of the task and policy (default cpu)")
-    p.add_argument("--engine", default="auto", choices=ENGINES,
-                   help="physics engine: batch (mujoco.batch, CPU), warp (MuJoCo Warp on --device; "
-                        "pip install -e '.[gpu]'), auto (default: warp on a CUDA device, else batch)")

@@ -17,7 +17,7 @@ import sys
 from pathlib import Path
 
 from ecim_ref.media import gait as G
-from ecim_ref.settings import command_arg
+from ecim_ref.arguments import command_arg
 from ecim_ref.config import VARIANTS
 from ecim_ref.files import atomic_write_bytes
 

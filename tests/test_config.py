@@ -245,3 +245,16 @@ def test_cli_shorthands_take_their_defaults_from_the_dataclass():
     args = p.parse_args(["--seed", "3", "--set", "seed=5", "--set", "ppo.gamma=0.9"])
     cfg = S.config_from_args(args, ("nthread", "terrain", "seed"), base)
     assert cfg.seed == 5 and cfg.ppo.gamma == 0.9 and cfg.nthread == 7  # --set after the shorthands
+
+
+def test_bounds_come_from_the_annotations_and_hold_at_their_ends():
+    assert S.RANGES["env.sim_dt"] == C.Bounds(0, open_low=True) and S.RANGES["ppo.lam"] == C.Bounds(0, 1)
+    assert S.RANGES["ecim.tau"] == C.Bounds(1) and "env.rewards.orientation" not in S.RANGES
+    frac, prob, pos, ge1 = C.Bounds(0, 1, open_low=True), C.Bounds(0, 1), C.Bounds(0, open_low=True), C.Bounds(1)
+    assert [frac.holds(v) for v in (0, 1e-9, 1, 1.0001)] == [False, True, True, False]
+    assert [prob.holds(v) for v in (-1e-9, 0, 1, 1.0001)] == [False, True, True, False]
+    assert [pos.holds(v) for v in (0, 1e-300, float("nan"))] == [False, True, False]
+    assert [ge1.holds(v) for v in (0, 1, 10**9)] == [False, True, True]
+    assert [str(b) for b in (frac, prob, pos, ge1)] == ["in (0, 1]", "in [0, 1]", "> 0", ">= 1"]
+    with pytest.raises(ValueError, match=r"^ppo.gamma must be in \(0, 1\], got 0.0$"):
+        S.validate(S.apply_overrides(C.TrainConfig(), ["ppo.gamma=0"]))

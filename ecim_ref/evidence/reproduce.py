@@ -262,7 +262,7 @@ def run(args) -> int:
 
 def main(argv=None) -> int:
     """reproduce.sh: `run` with one-line errors (exit 2) for bad input, no traceback."""
-    from ..settings import OneLineParser
+    from ..arguments import OneLineParser
     p = OneLineParser(prog="reproduce.sh", description="Train a plan of runs (variants x terrains x seeds), "
                        "resumably, then write the report; --quick serves the committed evidence instead.")
     add_arguments(p)

@@ -66,7 +66,7 @@ LIFT_M = 0.001
 
 
 def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    from ..settings import command_arg, non_negative_float, positive_float
+    from ..arguments import command_arg, non_negative_float, positive_float
     p.add_argument("checkpoint", help="a checkpoint.pt or policy.pt")
     p.add_argument("--command", type=command_arg, action="append", default=None,
                    help="vx,vy,yaw_rate (default 1,0,0); repeat for several (write --command=-0.5,0,0)")

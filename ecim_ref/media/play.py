@@ -27,7 +27,7 @@ from .writers import GL_HINT
 
 def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """The `play` subcommand's options."""
-    from ..settings import command_arg, engine_arguments, positive_float, positive_int
+    from ..arguments import command_arg, engine_arguments, positive_float, positive_int
     p.add_argument("checkpoint", type=Path, help="a checkpoint.pt or policy.pt")
     p.add_argument("--out", type=Path, required=True, help="FILE.gif (Pillow) or FILE.mp4 (imageio-ffmpeg)")
     p.add_argument("--terrain", default=None, help="default: the checkpoint's")
