@@ -9,18 +9,22 @@ terrains) and Sec. 4.4 (five variants). `reproduce.py` trains a plan,
 
 What the paper leaves open and what we chose
 --------------------------------------------
-* The plans (PLANS), one per budget, each defined once here: per terrain the
-  variants it trains, the seeds 1..N, the thread counts and the `--set`
-  settings of every run. `--standard` (the default) is the evidence set
-  (EVIDENCE): flat ground with all five variants, rough (the
-  medium terrain) and stairs_up (the complex one, optional: "if the time
-  allows") with PPO and ECIM, seeds 1, 2, 3, at the standard budget (flat
-  ground stopped at 500 iterations, EVIDENCE's reason), with the 128-64-32
-  actor and critic for every variant (a CPU budget choice; the paper's is
+* The plans (PLANS), one per budget, each defined once here: the Waves of
+  runs (terrain -> variants) in training order, the seeds 1..N, the thread
+  counts and the `--set` settings of every run. Within a wave, seed 1 goes
+  across all its runs before seed 2, so a wave cut short still holds
+  comparable pairs. `--standard` (the default) is the evidence set
+  (EVIDENCE): flat ground with all five variants; then the complex terrains
+  (stairs up, stairs down, stepping stones) and then the medium ones (slope,
+  rough) with PPO and ECIM; then, optional ("if time remains"), the three
+  ablations on stairs up; seeds 1, 2, 3 at the standard budget (flat ground
+  stopped at 500 iterations, EVIDENCE's reason), with the 128-64-32 actor
+  and critic for every variant (a CPU budget choice; the paper's is
   512-256-128). The committed evidence/ folder holds this plan's
   runs, and `--quick` reads it to know what to find. `--tiny` (128 robots x
   24 steps x 12 iterations) and `--paper` run all five variants on the
-  paper's six terrains (1 and 3 seeds); `--smoke` (for CI) PPO and ECIM on
+  paper's six terrains (1 and 3 seeds), one wave per terrain; `--smoke` (for
+  CI) PPO and ECIM on
   flat and rough, 1 seed. `--seeds N` runs seeds 1..N; `--variants` and
   `--terrains` pick from the plan (a terrain the plan lacks gets every variant
   of the plan). The size of every run comes from `config.BUDGETS`; OUT
@@ -62,35 +66,71 @@ PAPER_TERRAINS = C.PAPER_TERRAINS  # the one definition lives in config.py
 
 
 @dataclass(frozen=True)
-class Plan:
-    """What a budget's plan trains."""
+class Wave:
+    """Runs trained together: every (terrain, variant) of the wave for one seed before the next seed."""
 
     runs: dict
     """terrain -> the variants trained on it, in run order."""
+    optional: bool = False
+    """the wave may stay unrun ("if time remains")."""
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What a budget's plan trains."""
+
+    waves: tuple
+    """the Waves, trained in this order; within a wave the order is seed, terrain, variant."""
     seeds: int
     """seeds 1..seeds of every (variant, terrain)."""
     threads: int = 2
     """physics and torch threads of every run."""
     overrides: tuple = ()
     """`--set NAME=VALUE` settings of every run (`ecim.*`: the ECIM variants only)."""
-    optional: tuple = ()
-    """terrains that may stay unrun ("if the time allows")."""
     terrain_overrides: dict = field(default_factory=dict)
     """terrain -> `--set` settings of that terrain's runs, after `overrides` (the user's come last)."""
 
+    @property
+    def runs(self) -> dict:
+        """terrain -> every variant the plan trains on it (C.VARIANTS order), terrains in wave order."""
+        out = {}
+        for w in self.waves:
+            for t, vs in w.runs.items():
+                out[t] = tuple(v for v in C.VARIANTS if v in vs or v in out.get(t, ()))
+        return out
 
-EVIDENCE = Plan(runs={"flat": C.VARIANTS, "rough": ("ppo", "ecim"), "stairs_up": ("ppo", "ecim")}, seeds=3,
-                overrides=("ppo.actor_hidden=128,64,32", "ppo.critic_hidden=128,64,32"), optional=("stairs_up",),
+    @property
+    def optional(self) -> frozenset:
+        """The (variant, terrain) pairs of the optional waves."""
+        return frozenset((v, t) for w in self.waves if w.optional for t, vs in w.runs.items() for v in vs)
+
+
+def per_terrain(runs: dict) -> tuple:
+    """One Wave per terrain of `runs` (terrain -> variants), in its order."""
+    return tuple(Wave({t: vs}) for t, vs in runs.items())
+
+
+PAIR = ("ppo", "ecim")
+ABLATIONS = tuple(v for v in C.VARIANTS if v.startswith("ecim_minus_"))
+EVIDENCE = Plan(waves=(Wave({"flat": C.VARIANTS}),
+                       Wave({t: PAIR for t in C.TERRAIN_GROUPS["complex"]}),
+                       Wave({t: PAIR for t in C.TERRAIN_GROUPS["medium"]}),
+                       Wave({"stairs_up": ABLATIONS}, optional=True)),
+                seeds=3, overrides=("ppo.actor_hidden=128,64,32", "ppo.critic_hidden=128,64,32"),
                 terrain_overrides={"flat": ("iterations=500", *C.LEGGED_GYM_FLAT)})
-"""The evidence set, trained by `--standard` and served from evidence/ by `--quick`.
-Flat ground stops at 500 iterations: PPO's evaluation reward there had reached 97 % of its
-1000-iteration value (evidence/README.md), and the set then fits the machine's 16 hours."""
+"""The evidence set, trained by `--standard` and served from evidence/ by `--quick`, in four waves:
+flat ground with all five variants; the complex terrains (Table 2's group: stairs up, stairs down,
+stepping stones) with PPO and ECIM; the medium ones (slope, rough) with PPO and ECIM; and, if time
+remains, the three ablations on stairs up. Seed 1 goes across a wave before seed 2, so a wave cut
+short still holds comparable PPO/ECIM pairs. Flat ground stops at 500 iterations: PPO's evaluation
+reward there had reached 97 % of its 1000-iteration value on the plant before (evidence/archive/README.md)."""
 EVIDENCE_DIR = Path(__file__).resolve().parents[2] / "evidence"
 """The committed evidence: EVIDENCE_DIR/runs/<variant>/<terrain>/seed<k>/."""
-ALL = Plan(runs={t: C.VARIANTS for t in PAPER_TERRAINS}, seeds=1, terrain_overrides={"flat": C.LEGGED_GYM_FLAT})
+ALL = Plan(waves=per_terrain({t: C.VARIANTS for t in PAPER_TERRAINS}), seeds=1,
+           terrain_overrides={"flat": C.LEGGED_GYM_FLAT})
 """Every variant on the paper's six terrains (the plan of a budget without one of its own)."""
 PLANS = {
-    "smoke": Plan(runs={"flat": ("ppo", "ecim"), "rough": ("ppo", "ecim")}, seeds=1, threads=1,
+    "smoke": Plan(waves=per_terrain({"flat": PAIR, "rough": PAIR}), seeds=1, threads=1,
                   terrain_overrides={"flat": C.LEGGED_GYM_FLAT}),
     "tiny": ALL,
     "standard": EVIDENCE,
@@ -183,7 +223,7 @@ def make_plan(budget: str = "standard", variants=None, terrains=None, seeds: int
               device: str | None = None, nthread: int | None = None, torch_threads: int | None = None,
               overrides=(), engine: str | None = None) -> list[PlannedRun]:
     """The runs of a budget's plan (PLANS), with their status read from OUT/runs,
-    ordered terrain, seed, variant. `variants` / `terrains` pick from the plan;
+    in the plan's wave order (per wave: seed, terrain, variant). `variants` / `terrains` pick from the plan;
     `overrides` are settings.apply_overrides' NAME=VALUE settings, applied to every
     run after the plan's own (`ecim.*` to the ECIM variants only)."""
     plan = plan_of(budget)
@@ -202,17 +242,19 @@ def make_plan(budget: str = "standard", variants=None, terrains=None, seeds: int
         if o.partition("=")[0].strip() in PLAN_KEYS:
             raise ValueError(f"--set {o}: the plan sets {', '.join(PLAN_KEYS)} (use --variants, --terrains, "
                              "--seeds or the budget flags)")
+    lacking = [t for t in terrains if t not in plan.runs]  # a terrain the plan lacks: every variant of the plan
+    waves = [*plan.waves, *per_terrain({t: plan_variants for t in lacking})]
     runs = []
-    for t in terrains:
+    for w in waves:
         for s in range(1, seeds + 1):
-            for v in variants:
-                if v not in plan.runs.get(t, plan_variants):
-                    continue
-                cfg = C.TrainConfig(variant=v, terrain=t, seed=s, budget=budget, device=device, nthread=nthread,
-                                    torch_threads=torch_threads, engine=engine, ecim=C.variant_config(v))
-                sets = (*plan.overrides, *plan.terrain_overrides.get(t, ()), *user)
-                cfg = S.validate(S.apply_overrides(cfg, sets, ppo_skips_ecim=True))
-                runs.append(PlannedRun(cfg, out / "runs" / v / t / f"seed{s}", settings=sets))
+            for t in (t for t in w.runs if t in terrains):
+                for v in (v for v in variants if v in w.runs[t]):
+                    cfg = C.TrainConfig(variant=v, terrain=t, seed=s, budget=budget, device=device,
+                                        nthread=nthread, torch_threads=torch_threads, engine=engine,
+                                        ecim=C.variant_config(v))
+                    sets = (*plan.overrides, *plan.terrain_overrides.get(t, ()), *user)
+                    cfg = S.validate(S.apply_overrides(cfg, sets, ppo_skips_ecim=True))
+                    runs.append(PlannedRun(cfg, out / "runs" / v / t / f"seed{s}", settings=sets))
     if not runs:
         raise ValueError(f"the {budget} plan has no run of variant {', '.join(variants)} on terrain "
                          f"{', '.join(terrains)}")

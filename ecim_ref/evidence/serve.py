@@ -219,14 +219,15 @@ def gait_rows(plan, echo=print) -> tuple[list[dict], dict]:
 def _status_rows(plan, optional=()) -> list[dict]:
     return [dict(run=r.name, variant=r.cfg.variant, terrain=r.cfg.terrain, seed=r.cfg.seed,
                  status={"new": "not yet run"}.get(r.status, r.status), iterations=r.done,
-                 of=r.cfg.resolved_budget().iterations, optional=r.cfg.terrain in optional) for r in plan]
+                 of=r.cfg.resolved_budget().iterations, optional=(r.cfg.variant, r.cfg.terrain) in optional)
+            for r in plan]
 
 
 def serve(plan, out=None, check_iterations: int = CHECK_ITERATIONS, eval_seed: int = FRESH_EVAL_SEED,
           echo=print, optional=()) -> Path:
     """`reproduce.sh --quick`: report, fresh evaluations and provenance check of the runs of `plan`
     (plan.make_plan, reading the evidence folder); returns report.md's path. `optional`: the
-    plan's optional terrains (plan.Plan.optional), marked so in the status table."""
+    plan's optional (variant, terrain) pairs (plan.Plan.optional), marked so in the status table."""
     from ..evaluate import EVAL_SEED
     from .report import build_report, provenance_line
     from .report_runs import load_runs

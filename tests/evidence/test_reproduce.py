@@ -174,12 +174,16 @@ def test_train_calls_on_iteration_after_evaluation_and_checkpoint(tmp_path):
 def test_the_standard_plan_is_exactly_the_evidence_set(tmp_path):
     from ecim_ref.evidence.plan import EVIDENCE, PLANS
     plan = make_plan("standard", out=tmp_path)
-    want = {(v, "flat", s) for v in C.VARIANTS for s in (1, 2, 3)}
-    want |= {(v, t, s) for v in ("ppo", "ecim") for t in ("rough", "stairs_up") for s in (1, 2, 3)}
-    assert [(r.cfg.variant, r.cfg.terrain, r.cfg.seed) for r in plan] == sorted(
-        want, key=lambda x: (("flat", "rough", "stairs_up").index(x[1]), x[2], C.VARIANTS.index(x[0])))
-    assert PLANS["standard"] is EVIDENCE and EVIDENCE.optional == ("stairs_up",)
-    assert sum(r.cfg.terrain not in EVIDENCE.optional for r in plan) == 21
+    runs = [(r.cfg.variant, r.cfg.terrain, r.cfg.seed) for r in plan]
+    pair, ablations = ("ppo", "ecim"), C.VARIANTS[2:]
+    waves = [[(v, "flat", s) for v in C.VARIANTS] for s in (1, 2, 3)]  # one seed across a wave, then the next
+    waves += [[(v, t, s) for t in ("stairs_up", "stairs_down", "stepping_stones") for v in pair] for s in (1, 2, 3)]
+    waves += [[(v, t, s) for t in ("slope", "rough") for v in pair] for s in (1, 2, 3)]
+    waves += [[(v, "stairs_up", s) for v in ablations] for s in (1, 2, 3)]
+    assert runs == [run for w in waves for run in w]
+    assert PLANS["standard"] is EVIDENCE and EVIDENCE.optional == {(v, "stairs_up") for v in ablations}
+    assert sum((v, t) not in EVIDENCE.optional for v, t, _ in runs) == 15 + 18 + 12
+    assert set(EVIDENCE.runs) == set(C.PAPER_TERRAINS) and EVIDENCE.runs["stairs_up"] == C.VARIANTS
     for r in plan:  # flat ground stops at 500 iterations (EVIDENCE's reason), the rest at the budget's
         its = 500 if r.cfg.terrain == "flat" else C.BUDGETS["standard"].iterations
         assert r.cfg.budget == "standard" and r.cfg.resolved_budget() == dataclasses.replace(
@@ -188,6 +192,9 @@ def test_the_standard_plan_is_exactly_the_evidence_set(tmp_path):
         assert (r.cfg.nthread, r.cfg.torch_threads) == (2, 2) and r.status == "new"
         assert r.out == tmp_path / "runs" / r.cfg.variant / r.cfg.terrain / f"seed{r.cfg.seed}"
     assert len(make_plan("standard", out=tmp_path, terrains="rough", seeds=1)) == 2
+    assert [r.name for r in make_plan("standard", out=tmp_path, terrains="stairs_up", variants="ppo,ecim_minus_mcrf",
+                                      seeds=2)] == [f"{v}/stairs_up/seed{s}" for v in ("ppo", "ecim_minus_mcrf")
+                                                    for s in (1, 2)]
     with pytest.raises(ValueError, match="has no run of variant ecim_minus_mcrf on terrain rough"):
         make_plan("standard", out=tmp_path, terrains="rough", variants="ecim_minus_mcrf")
 
