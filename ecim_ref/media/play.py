@@ -7,7 +7,7 @@ commands or a command schedule, and renders it offscreen (video.py: EGL by
 default, OSMesa with MUJOCO_GL=osmesa) with a camera that follows the base.
 
 Examples:
-    python -m ecim_ref play evidence/ppo_flat_1000/policy.pt --command 1,0,0 --seconds 5 --out walk.gif
+    python -m ecim_ref play evidence/runs/ppo/flat/seed1/policy.pt --command 1,0,0 --seconds 5 --out walk.gif
     python -m ecim_ref play CK --command=0,0.5,0 --command=1,0,0 --out two.mp4   # two robots side by side
     python -m ecim_ref play CK --schedule demo --seconds 10 --out demo.mp4       # walk, turn, stop
     python -m ecim_ref play CK --schedule "0:1,0,0;3:0,0,1;6:0,0,0" --out s.gif
