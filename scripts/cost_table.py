@@ -1,0 +1,156 @@
+"""What a training iteration costs, from the committed runs' own timing.csv, and what the plan left costs.
+
+    python scripts/cost_table.py evidence [--json FILE] [--terrain-factor T=F ...]
+
+Per (terrain, variant): the runs, the median over all their iterations of the collection, learning
+and whole-iteration (collection + learning) seconds, and each variant's ratio to PPO on the same
+terrain (a ratio of medians; evaluations every 50 iterations are counted apart). Then the plan's
+remaining runs (`reproduce --standard`, the evidence plan): each one's estimated hours =
+iterations x the median iteration of its (terrain, variant), plus its evaluations. A (terrain,
+variant) with no run takes PPO's collection and learning on that terrain, each times the variant's
+median ratio to PPO over the terrains where both ran (an ablation with no run: ECIM's); a terrain
+with no run at all takes rough's learning and rough's collection times its `--terrain-factor` (the
+terrain's cost of a policy step relative to rough, as `python -m ecim_ref bench env` measures it).
+
+Absolute seconds depend on the machine (config.json records the CPU) and on other work beside a
+run; ratios within one machine type are the figures to quote.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import statistics
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+
+def _rows(path: Path) -> list[dict]:
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def measured(evidence: Path) -> dict:
+    """(terrain, variant) -> dict(runs, iterations, collect_s, learn_s, iteration_s, eval_s) medians."""
+    pooled: dict = {}
+    for t in sorted((evidence / "runs").glob("*/*/seed*/timing.csv")):
+        variant, terrain = t.parts[-4], t.parts[-3]
+        p = pooled.setdefault((terrain, variant), dict(runs=0, c=[], lr=[], e=[]))
+        p["runs"] += 1
+        for r in _rows(t):
+            p["c"].append(float(r["collect_s"]))
+            p["lr"].append(float(r["learn_s"]))
+            if r.get("eval_s"):
+                p["e"].append(float(r["eval_s"]))
+    out = {}
+    for key, p in pooled.items():
+        it = [c + lr for c, lr in zip(p["c"], p["lr"])]
+        out[key] = dict(runs=p["runs"], iterations=len(it), collect_s=statistics.median(p["c"]),
+                        learn_s=statistics.median(p["lr"]), iteration_s=statistics.median(it),
+                        eval_s=statistics.median(p["e"]) if p["e"] else 0.0)
+    return out
+
+
+def ratios(m: dict) -> list[dict]:
+    rows = []
+    for (terrain, variant), f in sorted(m.items()):
+        base = m.get((terrain, "ppo"))
+        rows.append(dict(terrain=terrain, variant=variant, **f,
+                         iteration_ratio=f["iteration_s"] / base["iteration_s"] if base else None,
+                         learn_ratio=f["learn_s"] / base["learn_s"] if base else None))
+    return rows
+
+
+def _part_ratio(m: dict, variant: str, part: str) -> float:
+    """The variant's median ratio to PPO of one part (collect_s, learn_s) over the terrains where both ran."""
+    xs = [f[part] / m[(t, "ppo")][part] for (t, v), f in m.items() if v == variant and (t, "ppo") in m]
+    if not xs:  # an ablation with no run yet: ECIM's (the same modules, at most)
+        xs = [f[part] / m[(t, "ppo")][part] for (t, v), f in m.items() if v == "ecim" and (t, "ppo") in m]
+    return statistics.median(xs) if xs else 1.0
+
+
+def estimate(m: dict, factors: dict) -> list[dict]:
+    """The evidence plan's runs not yet finished, with their estimated hours."""
+    from ecim_ref.evidence.plan import EVIDENCE, make_plan
+    plan = make_plan("standard", out=ROOT / "evidence")
+    out = []
+    for r in plan:
+        if r.status == "finished":
+            continue
+        t, v = r.cfg.terrain, r.cfg.variant
+        b = r.cfg.resolved_budget()
+        if (t, v) in m:
+            it, how = m[(t, v)]["iteration_s"], "measured"
+        else:
+            if (t, "ppo") in m:
+                c, lr, how = m[(t, "ppo")]["collect_s"], m[(t, "ppo")]["learn_s"], f"PPO on {t}"
+            elif t in factors and ("rough", "ppo") in m:
+                c, lr = m[("rough", "ppo")]["collect_s"] * factors[t], m[("rough", "ppo")]["learn_s"]
+                how = f"PPO on rough, collection x {factors[t]:.2f}"
+            else:
+                raise ValueError(f"no timing for terrain {t}: give --terrain-factor {t}=F")
+            rc, rl = (1.0, 1.0) if v == "ppo" else (_part_ratio(m, v, "collect_s"), _part_ratio(m, v, "learn_s"))
+            it = c * rc + lr * rl
+            how += "" if v == "ppo" else f"; {v if _has(m, v) else 'ecim'}'s ratios x {rc:.2f}, x {rl:.2f}"
+        evals = b.iterations // b.eval_every
+        ev = (m.get((t, v)) or m.get(("rough", "ppo")) or {}).get("eval_s", 0.0)
+        left = b.iterations - r.done
+        out.append(dict(run=r.name, optional=(v, t) in EVIDENCE.optional, iterations_left=left,
+                        iteration_s=it, basis=how, hours=(left * it + evals * ev * left / b.iterations) / 3600))
+    return out
+
+
+def _has(m: dict, variant: str) -> bool:
+    return any(v == variant and (t, "ppo") in m for t, v in m)
+
+
+def _f(x, f="{:.2f}"):
+    return "—" if x is None else f.format(x)
+
+
+def main(argv=None) -> int:
+    from ecim_ref.arguments import OneLineParser
+    p = OneLineParser(prog="cost_table.py", description=__doc__.split("\n")[0])
+    p.add_argument("evidence", type=Path)
+    p.add_argument("--json", type=Path, default=None, help="also write the figures as JSON")
+    p.add_argument("--terrain-factor", action="append", default=[], metavar="T=F",
+                   help="a terrain's iteration cost relative to rough (bench train), for terrains with no run")
+    a = p.parse_args(argv)
+    try:
+        factors = {k: float(v) for k, _, v in (s.partition("=") for s in a.terrain_factor)}
+    except ValueError:
+        p.error(f"--terrain-factor takes TERRAIN=NUMBER, got {a.terrain_factor}")
+    if not (a.evidence / "runs").is_dir():
+        p.error(f"evidence: no runs/ folder under {a.evidence}")
+    m = measured(a.evidence)
+    rows = ratios(m)
+    print("| terrain | variant | runs | iterations | collection s | learning s | iteration s | x PPO | learner x PPO |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        print(f"| {r['terrain']} | {r['variant']} | {r['runs']} | {r['iterations']} | {r['collect_s']:.2f} | "
+              f"{r['learn_s']:.2f} | {r['iteration_s']:.2f} | {_f(r['iteration_ratio'])} | {_f(r['learn_ratio'])} |")
+    try:
+        left = estimate(m, factors)
+    except ValueError as e:
+        p.error(str(e))
+    main_h = sum(r["hours"] for r in left if not r["optional"])
+    opt_h = sum(r["hours"] for r in left if r["optional"])
+    print(f"\nthe plan left: {sum(not r['optional'] for r in left)} runs, {main_h:.1f} h; "
+          f"optional: {sum(r['optional'] for r in left)} runs, {opt_h:.1f} h")
+    by = {}
+    for r in left:
+        by.setdefault((r["run"].split("/")[1], r["run"].split("/")[0], r["basis"]), []).append(r)
+    print("\n| terrain | variant | runs left | iterations left | iteration s | basis | hours |")
+    print("|---|---|---|---|---|---|---|")
+    for (t, v, how), rs in by.items():
+        print(f"| {t} | {v} | {len(rs)} | {sum(r['iterations_left'] for r in rs)} | {rs[0]['iteration_s']:.2f} | "
+              f"{how} | {sum(r['hours'] for r in rs):.1f} |")
+    if a.json:
+        a.json.write_text(json.dumps(dict(measured=rows, left=left, factors=factors), indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

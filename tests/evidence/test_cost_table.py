@@ -1,0 +1,36 @@
+"""scripts/cost_table.py: the cost figures are ratios of medians over the runs' own timing.csv."""
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _load():
+    spec = importlib.util.spec_from_file_location("cost_table", ROOT / "scripts" / "cost_table.py")
+    m = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(m)
+    return m
+
+
+def _timing(folder: Path, collect, learn):
+    folder.mkdir(parents=True)
+    lines = ["iteration,collect_s,learn_s,collect_steps_per_s,total_steps_per_s,eval_s"]
+    lines += [f"{i + 1},{c},{lr},1,1,{'2.0' if i == 1 else ''}" for i, (c, lr) in enumerate(zip(collect, learn))]
+    (folder / "timing.csv").write_text("\n".join(lines) + "\n")
+
+
+def test_medians_pool_every_iteration_of_a_variant_and_ratios_are_to_ppo_on_the_same_terrain(tmp_path):
+    ct = _load()
+    _timing(tmp_path / "runs/ppo/flat/seed1", [1, 2, 9], [1, 1, 1])
+    _timing(tmp_path / "runs/ppo/flat/seed2", [3, 4], [1, 1])
+    _timing(tmp_path / "runs/ecim/flat/seed1", [2, 3, 4], [3, 2, 4])
+    m = ct.measured(tmp_path)
+    assert m[("flat", "ppo")]["runs"] == 2 and m[("flat", "ppo")]["iterations"] == 5
+    assert m[("flat", "ppo")]["collect_s"] == 3 and m[("flat", "ppo")]["iteration_s"] == 4  # median of 2,3,10,4,5
+    assert m[("flat", "ppo")]["eval_s"] == 2.0  # only the rows with an evaluation
+    rows = {r["variant"]: r for r in ct.ratios(m)}
+    assert rows["ecim"]["iteration_ratio"] == pytest.approx(5 / 4)  # median of 5,5,8 over PPO's 4
+    assert rows["ecim"]["learn_ratio"] == pytest.approx(3 / 1) and rows["ppo"]["iteration_ratio"] == 1
+    assert ct._part_ratio(m, "ecim_minus_mcrf", "learn_s") == pytest.approx(3)  # no run yet: ECIM's ratio
