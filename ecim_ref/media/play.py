@@ -10,6 +10,7 @@ Examples:
     python -m ecim_ref play evidence/runs/ppo/flat/seed1/policy.pt --command 1,0,0 --seconds 5 --out walk.gif
     python -m ecim_ref play CK --command=0,0.5,0 --command=1,0,0 --out two.mp4   # two robots side by side
     python -m ecim_ref play CK --schedule demo --seconds 10 --out demo.mp4       # walk, turn, stop
+    python -m ecim_ref play evidence/runs/{ppo,ecim}/stairs_up/seed1/policy.pt --level 4 --out pair.gif  # side by side
     python -m ecim_ref play CK --schedule "0:1,0,0;3:0,0,1;6:0,0,0" --out s.gif
 """
 
@@ -28,7 +29,9 @@ from .writers import GL_HINT
 def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """The `play` subcommand's options."""
     from ..arguments import command_arg, engine_arguments, positive_float, positive_int
-    p.add_argument("checkpoint", type=Path, help="a checkpoint.pt or policy.pt")
+    p.add_argument("checkpoint", type=Path, nargs="+",
+                   help="a checkpoint.pt or policy.pt; two or more (runs of one task configuration, for example "
+                        "PPO and ECIM on one terrain) walk side by side, each under every command")
     p.add_argument("--out", type=Path, required=True, help="FILE.gif (Pillow) or FILE.mp4 (imageio-ffmpeg)")
     p.add_argument("--terrain", default=None, help="default: the checkpoint's")
     p.add_argument("--level", type=int, default=0, help="terrain row (difficulty) the robots start on")
@@ -70,26 +73,42 @@ def play(args) -> dict:
         raise ValueError(f"--out must end in .gif or .mp4, got {args.out}")
     width = args.width or (640 if suffix == ".mp4" else 400)
     height = args.height or (480 if suffix == ".mp4" else 300)
-    ac, cfg = load_policy(args.checkpoint)
+    checkpoints = args.checkpoint if isinstance(args.checkpoint, (list, tuple)) else [args.checkpoint]
+    loaded = [load_policy(c) for c in checkpoints]
+    cfg = loaded[0][1]
     env_cfg = video.env_config_of(cfg)
+    for c, (_, other) in zip(checkpoints[1:], loaded[1:]):
+        if video.env_config_of(other) != env_cfg or other["terrain"] != cfg["terrain"]:
+            raise ValueError(f"{c} was trained with another task configuration than {checkpoints[0]}; "
+                             "side by side takes runs of one terrain and task")
     terrain = args.terrain or cfg["terrain"]
     if args.schedule:
         base = [video.parse_schedule(args.schedule)] * max(1, len(args.command or [None]))
     else:
         base = [((0.0, tuple(c)),) for c in (args.command or [(1.0, 0.0, 0.0)])]
-    schedules = [s for s in base for _ in range(args.robots)]
+    per_policy = [s for s in base for _ in range(args.robots)]
+    k = len(per_policy)
+    schedules = per_policy * len(loaded)
     env = AnymalEnv(terrain, len(schedules), seed=args.seed, nthread=args.nthread, device=args.device, cfg=env_cfg,
                     engine=args.engine)
-    ac = ac.to(env.device)
+    acs = [ac.to(env.device) for ac, _ in loaded]
+
+    def policy(obs):  # robots [i k, (i + 1) k) walk with checkpoint i
+        return torch.cat([ac.act_inference(obs[i * k:(i + 1) * k]) for i, ac in enumerate(acs)])
+
+    names = None
+    if len(loaded) > 1:
+        names = [f"{c['variant']} seed {c['seed']}" for _, c in loaded for _ in range(k)]
     if args.level:
         _set_level(env, args.level)
     std = gen = None
     if args.stochastic:
-        std = ac.std.detach()
+        std = torch.cat([ac.std.detach().expand(k, -1) for ac in acs])
         gen = torch.Generator().manual_seed(args.seed)
     cam = video.Camera(distance=args.camera_distance, azimuth=args.camera_azimuth, elevation=args.camera_elevation)
-    return video.record(ac.act_inference, env, args.out, args.seconds, schedules, args.fps, width, height, cam,
-                        std, gen, labels=not args.no_label, progress=not args.no_progress, colors=args.colors)
+    return video.record(policy, env, args.out, args.seconds, schedules, args.fps, width, height, cam,
+                        std, gen, labels=not args.no_label, progress=not args.no_progress, colors=args.colors,
+                        names=names)
 
 
 def _set_level(env, level: int) -> None:

@@ -218,11 +218,12 @@ def command_at(schedule, t: float):
 def record(policy, env, path, seconds: float, schedules, fps: float = 25.0, width: int = 480, height: int = 360,
            camera: Camera | None = None, stochastic_std: torch.Tensor | None = None,
            generator: torch.Generator | None = None, labels: bool = True, progress: bool = False,
-           colors: int = 96) -> dict:
+           colors: int = 96, names=None) -> dict:
     """Run `policy(obs) -> actions` in `env` for `seconds` and write the video to `path`.
 
     `schedules`: one command schedule per robot, each ((start_s, (vx, vy, yaw)), ...).
     `stochastic_std`: when given, actions are mean + std * N(0, 1) from `generator`.
+    `names`: a label per robot, written before its time and command.
     Fallen robots are reset by the environment and their command restored.
     Returns the frame count, fps, distance per robot and falls per robot.
     """
@@ -254,6 +255,8 @@ def record(policy, env, path, seconds: float, schedules, fps: float = 25.0, widt
                     text = None
                     if labels:
                         text = [f"t {t:4.1f} s  cmd vx {c[0]:+.1f} vy {c[1]:+.1f} yaw {c[2]:+.1f}" for c in current]
+                        if names:
+                            text = [f"{name}  {x}" for name, x in zip(names, text)]
                     writer.append(rend.frame(qpos, text))
                     frames += 1
                 if k == steps:

@@ -72,6 +72,26 @@ def test_two_robots_side_by_side_and_a_schedule(tmp_path):
 
 
 @pytest.mark.mujoco
+def test_two_checkpoints_walk_side_by_side_each_with_its_own_policy(tmp_path, capsys):
+    Image = pytest.importorskip("PIL.Image")
+    _gl_or_skip()
+    runs = ROOT / "evidence" / "runs" / "ppo" / "flat"
+    p = play.add_arguments(__import__("argparse").ArgumentParser())
+    out = tmp_path / "pair.gif"
+    args = p.parse_args([str(runs / "seed1" / "policy.pt"), str(runs / "seed2" / "policy.pt"), "--out", str(out),
+                         "--seconds", "1", "--width", "64", "--height", "48", "--no-progress", "--no-label"])
+    assert play.run(args) == 0
+    im = Image.open(out)
+    assert im.size == (128, 48)
+    im.seek(im.n_frames - 1)
+    last = np.asarray(im.convert("RGB"), dtype=np.int32)
+    assert np.abs(last[:, :64] - last[:, 64:]).mean() > 0.5  # two policies, two gaits: the panels differ
+    args.checkpoint = [runs / "seed1" / "policy.pt", POLICY]  # another plant: not one task configuration
+    assert play.run(args) == 2
+    assert "another task configuration" in capsys.readouterr().err
+
+
+@pytest.mark.mujoco
 def test_play_writes_an_mp4_with_the_video_extra(tmp_path):
     pytest.importorskip("imageio_ffmpeg")
     iio = pytest.importorskip("imageio.v2")
