@@ -139,6 +139,33 @@ def difference_tables(a: Analysis, diffs: list[dict]) -> list[str]:
     return L or ["No terrain has two variants to compare.", ""]
 
 
+def curriculum_section(a: Analysis, diffs: list[dict], figure: bool) -> list[str]:
+    """The headline of the curriculum terrains: each variant's final terrain level and ECIM - PPO, per terrain."""
+    ts = [t for g in ("complex", "medium") for t in A.TERRAIN_GROUPS[g] if t in a.terrains]
+    if not ts:
+        return []
+    key = "terrain_level"
+    comp = "ecim - ppo"
+    body = []
+    for t in ts:
+        d = next((d for d in diffs if (d["terrain"], d["metric"], d["comparison"]) == (t, key, comp)), None)
+        txt = NA if d is None else interval_text(dict(estimate=d["diff"], lo=d["ci_lo"], hi=d["ci_hi"],
+                                                      bound=d["bound"], n_min=d["n_pairs"]), signed("{:.2f}"))
+        if d is not None and d["sign"] != "open":
+            txt = f"**{txt}**"
+        group = next(g for g, tt in A.TERRAIN_GROUPS.items() if t in tt)
+        body.append([A.TERRAIN_LABEL[t], group] + [cell_text(a, v, t, key, paper=False) for v in a.variants] + [txt])
+    L = ["## The curriculum terrains: how far up each variant climbs", "",
+         "On the complex and medium terrains the curriculum moves a robot up a row (harder stairs, stones, "
+         "slope) when it walks far enough and down when it does not, so the training robots' mean row is the "
+         f"figure of progress (the final value: its mean over the last {A.FINAL_FRACTION:.0%} of the training iterations; rows 0-9). The paper "
+         "reports no terrain level.", ""]
+    L += _md_table(["Terrain", "Group"] + [f"{A.PAPER_NAME[v]}" for v in a.variants] + [comp], body) + [""]
+    if figure:
+        L += ["![terrain_level.png](figures/terrain_level.png)", ""]
+    return L
+
+
 def _verdict_text(c: dict) -> str:
     """A claim's verdict; "supported" is the direction only, so where the paper's figure lies outside our
     interval the text says so."""
@@ -256,7 +283,8 @@ def render_markdown(a: Analysis, figure_names, claim_rows: list[dict], diffs: li
           "* Beside the paper: Pitch in rad, Acc in g, Torque as a fraction of 80 N·m; SI values in their own rows. "
           "Terrain level: the curriculum's mean row of the training robots over the final iterations.",
           f"* Cells: `mean [95 % interval] (paper)` over seeds: mean +- Student's t (n - 1 degrees of freedom) x the "
-          f"bootstrap standard error ({a.n_boot} resamples, seeded); `(1 seed)`: "
+          f"bootstrap standard error (every resample enumerated where there are at most {A.S.EXACT_MAX:,}: "
+          f"n^n for n seeds, 27 for three; else {a.n_boot} seeded random ones); `(1 seed)`: "
           f"an anecdote, no interval; `{NA}` = no data. Tables 2, 8 and 9 use the paper's six terrains only.", ""]
     L += list(served_lines)
     for v in a.variants:
@@ -308,6 +336,7 @@ def render_markdown(a: Analysis, figure_names, claim_rows: list[dict], diffs: li
                                          f"{' (censored)' if A.cross_std_censored(a, v, k) and np.isfinite(A.cross_std(a, v, k)[0]) else ''} "
                                          f"({PT.TABLE9[A.PAPER_NAME[v]][METRICS[k].paper]})"
                                          for k in cols] for v in a.variants]) + [""]
+    L += curriculum_section(a, diffs, "terrain_level.png" in figure_names)
     L += ["## Figures", "",
           "Fig. 5 is the learning curve: evaluation reward against env steps, mean over seeds with the min..max band "
           "of the seeds, R* dashed.", ""] + [f"![{n}](figures/{n})" for n in figure_names] + [""]

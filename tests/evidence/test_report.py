@@ -453,3 +453,26 @@ def test_no_resolved_claim_means_no_sensitivity_section(tmp_path):
     md = R.build_report(tmp_path, final_evals=FINAL).read_text()
     assert all(r["verdict"] == "not resolved" for r in _csv(tmp_path / "report/tables/claims.csv"))
     assert "Sensitivity to the final window" not in md
+
+
+def test_the_curriculum_terrains_get_their_terrain_level_table(tmp_path, results):
+    root = tmp_path / "r"
+    for v, level in (("ppo", 1.0), ("ecim", 3.0)):
+        for s in (1, 2):
+            d = write_run(root, v, "stairs_up", s)
+            rows = _csv(d / "metrics.csv")
+            for r in rows:  # the ECIM robots climb two rows higher than PPO's, seed 2 a quarter row more
+                r["terrain_level"] = repr(level + 0.25 * (s - 1))
+            with open(d / "metrics.csv", "w", newline="") as f:
+                w = csv.DictWriter(f, fieldnames=list(rows[0]))
+                w.writeheader()
+                w.writerows(rows)
+    md = Path(R.build_report(root, final_evals=FINAL)).read_text()
+    section = md.split("## The curriculum terrains")[1].split("\n## ")[0]
+    row = next(x for x in section.splitlines() if x.startswith("| Stairs Up | complex |"))
+    assert "| 1.12 [" in row and "| 3.12 [" in row  # mean of 1 and 1.25, of 3 and 3.25
+    assert row.split("|")[-2].strip() == "**+2.00 [+2.00, +2.00]**"  # every seed pair differs by 2: no spread
+    assert "![terrain_level.png](figures/terrain_level.png)" in section
+    rows = [x for x in Path(results[1]).read_text().split("## The curriculum terrains")[1].split("\n## ")[0]
+            .splitlines() if x.startswith("| ") and "Terrain" not in x and "---" not in x]
+    assert [x.split("|")[1].strip() for x in rows] == ["Rough"]  # flat ground has no curriculum row here
