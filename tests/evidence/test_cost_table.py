@@ -34,3 +34,16 @@ def test_medians_pool_every_iteration_of_a_variant_and_ratios_are_to_ppo_on_the_
     assert rows["ecim"]["iteration_ratio"] == pytest.approx(5 / 4)  # median of 5,5,8 over PPO's 4
     assert rows["ecim"]["learn_ratio"] == pytest.approx(3 / 1) and rows["ppo"]["iteration_ratio"] == 1
     assert ct._part_ratio(m, "ecim_minus_mcrf", "learn_s") == pytest.approx(3)  # no run yet: ECIM's ratio
+
+
+def test_the_budget_studys_training_fall_share_counts_episodes_beyond_the_time_outs():
+    spec = importlib.util.spec_from_file_location("budget_study", ROOT / "scripts" / "budget_study.py")
+    bs = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bs)
+    cfg = dict(resolved_budget=dict(num_envs=1000, num_steps=25), env=dict(episode_length_s=20.0, sim_dt=0.0025,
+                                                                            decimation=8))
+    # 1000 x 25 steps of 1000-step episodes end 25 time-outs per iteration; 50 episodes: half are falls
+    metrics = [dict(iteration=str(i), episodes="50" if i > 50 else "25") for i in range(1, 101)]
+    assert bs.training_fall_share(metrics, 100, cfg) == pytest.approx(0.5)
+    assert bs.training_fall_share(metrics, 50, cfg) == 0.0
+    assert bs.training_fall_share(metrics, 75, cfg) == pytest.approx((37.5 - 25) / 37.5)  # 25 of each, mean 37.5
