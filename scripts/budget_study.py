@@ -12,18 +12,14 @@ the same commands); with --gait also the gait at 1 m/s (`gait`: roll, slip, cont
 """
 from __future__ import annotations
 
-import csv
 import json
 import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+from ecim_ref.files import read_csv as _rows  # noqa: E402
 
-
-def _rows(path: Path) -> list[dict]:
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
 
 
 def training_fall_share(metrics: list[dict], iteration: int, cfg: dict, window: int = 50) -> float:

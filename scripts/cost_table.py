@@ -17,7 +17,6 @@ run; ratios within one machine type are the figures to quote.
 """
 from __future__ import annotations
 
-import csv
 import json
 import statistics
 import sys
@@ -25,11 +24,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+from ecim_ref.files import read_csv as _rows  # noqa: E402
 
-
-def _rows(path: Path) -> list[dict]:
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
 
 
 def measured(evidence: Path) -> dict:

@@ -9,17 +9,18 @@ run setup and checkpoint writes not counted; other work beside a run makes it lo
 it started at (config.json `code`, with `+` if it was resumed at another, `dirty` if the package
 differed from it); the last evaluation's reward, distance and falls (eval.csv).
 """
-import csv
 import json
 import sys
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from ecim_ref.files import read_csv  # noqa: E402
 
 
 def rows(path: Path) -> list[dict]:
     if not path.is_file():
         return []
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
+    return read_csv(path)
 
 
 def status(run: Path) -> str:

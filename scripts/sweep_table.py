@@ -7,13 +7,13 @@ The ranking column is the sweep's own (`sweep.final_evaluation`: the final fixed
 return; none for a partial point); "last 3" is the mean of the last three evaluations, to show how much one evaluation
 moves; the base point of stages imdeem and mcrf is stage aecpom's beta_max 0.005 run.
 """
-import csv
 import json
 import math
 import sys
 from pathlib import Path
 
 from ecim_ref.evidence import sweep as SW
+from ecim_ref.files import read_csv
 
 
 def fmt(x, f="{:.3g}"):
@@ -28,8 +28,7 @@ def main(root: Path) -> int:
     for stage in sorted(p for p in root.iterdir() if (p / "runs").is_dir()):
         for run in sorted(p for p in (stage / "runs").iterdir() if (p / "config.json").is_file()):
             cfg = json.loads((run / "config.json").read_text())
-            with open(run / "eval.csv", newline="") as f:
-                ev = list(csv.DictReader(f))
+            ev = read_csv(run / "eval.csv")
             its = len((run / "metrics.csv").read_text().splitlines()) - 1
             done = (run / "policy.pt").is_file() and its >= cfg["resolved_budget"]["iterations"]
             e, t = SW.final_evaluation(run), SW.final_training(run)
