@@ -31,7 +31,7 @@ class Train:
 
     @staticmethod
     def add_arguments(p) -> None:
-        from .settings import add_cli_arguments
+        from .arguments import add_cli_arguments
         add_cli_arguments(p, Train.SHORTHANDS)
         p.add_argument("--out", required=True, type=Path)
         p.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
@@ -42,7 +42,7 @@ class Train:
 
     @staticmethod
     def run(args) -> int:
-        from .settings import config_from_args
+        from .arguments import config_from_args
         cfg = config_from_args(args, Train.SHORTHANDS)  # validated before torch and MuJoCo load
         from .evaluate import make_evaluator
         from .train import train

@@ -5,9 +5,9 @@ typed by its annotation (`apply_overrides(cfg, ["ppo.learning_rate=3e-4",
 "env.push_robots=false"])`, the command line's `--set`); a saved config.json
 loads back into the dataclasses (`from_dict`, `load_config`); `validate`
 checks every value with one-line errors; `help_config` lists every field with
-its default and docstring (`--help-config`); `add_cli_arguments` /
-`config_from_args` derive a subcommand's options from the dataclass, so the
-command line never restates a default. Standard library only.
+its default and docstring (`--help-config`). A command's options are derived
+from the dataclasses by `arguments.add_cli_arguments` / `config_from_args`,
+so the command line never restates a default. Standard library only.
 """
 
 from __future__ import annotations
@@ -453,41 +453,3 @@ def help_config(base: TrainConfig | None = None) -> str:
 
     walk(TrainConfig, base, "")
     return "\n".join(lines)
-
-
-def add_cli_arguments(parser, shorthands=(), defaults: TrainConfig | None = None) -> None:
-    """The configuration options of a command: --set NAME=VALUE (repeatable),
-    --help-config, and `--NAME VALUE` shorthands for the top-level fields named
-    (their defaults and help come from `defaults`, else TrainConfig())."""
-    import argparse
-    defaults = defaults or TrainConfig()
-    docs = field_docs(TrainConfig)
-    hints = _hints(TrainConfig)
-    for name in shorthands:
-        what = f"one of {', '.join(CHOICES[name])}" if name in CHOICES else docs[name].rstrip(".")
-        tp = str if _is_choice(hints[name]) else hints[name]  # a name is checked by validate, with its list
-        parser.add_argument(f"--{name.replace('_', '-')}", dest=name, default=None, type=tp,
-                            metavar=name.upper(), help=f"{what}; default {getattr(defaults, name)}")
-    parser.add_argument("--set", dest="set", action="append", default=[], metavar="NAME=VALUE",
-                        help="set any configuration field, e.g. env.push_robots=false, ppo.learning_rate=3e-4 "
-                             "(repeatable; see --help-config)")
-
-    class HelpConfig(argparse.Action):
-        def __init__(self, option_strings, dest, **kw):
-            super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kw)
-
-        def __call__(self, parser, namespace, values, option_string=None):
-            print(help_config(defaults))
-            parser.exit()
-
-    parser.add_argument("--help-config", action=HelpConfig,
-                        help="list every configuration field with its default and meaning, and exit")
-
-
-def config_from_args(args, shorthands=(), defaults: TrainConfig | None = None,
-                     ppo_skips_ecim: bool = False) -> TrainConfig:
-    """The validated TrainConfig of a command line: `defaults`, then the shorthands
-    given, then the --set overrides in order (a later one wins)."""
-    sets = [f"{n}={getattr(args, n)}" for n in shorthands if getattr(args, n, None) is not None]
-    cfg = apply_overrides(defaults or TrainConfig(), sets + list(getattr(args, "set", [])), ppo_skips_ecim)
-    return validate(cfg)

@@ -9,6 +9,7 @@ import pytest
 from conftest import ROOT
 
 from ecim_ref import config as C
+from ecim_ref import arguments
 from ecim_ref import settings as S
 
 
@@ -238,12 +239,12 @@ def test_every_field_has_a_docstring_and_help_config_lists_it_with_its_default()
 def test_cli_shorthands_take_their_defaults_from_the_dataclass():
     p = argparse.ArgumentParser()
     base = C.TrainConfig(nthread=7, terrain="rough")
-    S.add_cli_arguments(p, ("nthread", "terrain", "seed"), base)
+    arguments.add_cli_arguments(p, ("nthread", "terrain", "seed"), base)
     assert "default 7" in p.format_help() and "default rough" in p.format_help()
     args = p.parse_args([])
-    assert S.config_from_args(args, ("nthread", "terrain", "seed"), base) == base
+    assert arguments.config_from_args(args, ("nthread", "terrain", "seed"), base) == base
     args = p.parse_args(["--seed", "3", "--set", "seed=5", "--set", "ppo.gamma=0.9"])
-    cfg = S.config_from_args(args, ("nthread", "terrain", "seed"), base)
+    cfg = arguments.config_from_args(args, ("nthread", "terrain", "seed"), base)
     assert cfg.seed == 5 and cfg.ppo.gamma == 0.9 and cfg.nthread == 7  # --set after the shorthands
 
 

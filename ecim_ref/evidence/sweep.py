@@ -36,6 +36,7 @@ import re
 from pathlib import Path
 
 from .. import config as C
+from .. import arguments as A
 from .. import settings as S
 from .analysis import final_training_value, final_value
 from .report_runs import load_run
@@ -165,7 +166,7 @@ def run_sweep(args) -> list[dict]:
     grid = parse_grid(args.grid)
     names = list(grid)
     points = [dict(zip(names, vals)) for vals in itertools.product(*(grid[n] for n in names))]
-    base = S.config_from_args(args, SHORTHANDS, BASE)
+    base = A.config_from_args(args, SHORTHANDS, BASE)
     cfgs = [point_config(base, p) for p in points]  # every point checked before any training
     out = Path(args.out)
     for p, cfg in zip(points, cfgs):
@@ -207,7 +208,7 @@ def run_sweep(args) -> list[dict]:
 
 def add_arguments(p) -> None:
     """The options of `python -m ecim_ref sweep`."""
-    S.add_cli_arguments(p, SHORTHANDS, BASE)
+    A.add_cli_arguments(p, SHORTHANDS, BASE)
     p.add_argument("--grid", action="append", default=[], metavar="NAME=V1,V2",
                    help="a grid axis: a configuration field (ecim.beta_max=0.01,0.02; V1|V2 for a tuple field) or "
                         f"one of {', '.join([*ALIASES, *SCALED])}; repeatable (default: beta_max=0.01,0.02,0.04)")
