@@ -448,6 +448,8 @@ def help_config(base: TrainConfig | None = None) -> str:
                 continue
             choices = CHOICES.get(prefix + f.name)
             kind = " | ".join(choices) if choices else _describe_type(tp)
+            if prefix + f.name in RANGES:
+                kind += f", {RANGES[prefix + f.name]}"
             lines.append(f"  {prefix}{f.name} = {format_value(getattr(obj, f.name))}  ({kind})")
             lines.append(f"      {docs.get(f.name, '')}")
 

@@ -228,7 +228,8 @@ def test_every_field_has_a_docstring_and_help_config_lists_it_with_its_default()
     text = S.help_config()
     for name in S.field_names():
         assert f"  {name} = " in text, name
-    assert "  ecim.beta_max = 0.005  (number)" in text and "  env.push_robots = true  (true/false)" in text
+    assert "  ecim.beta_max = 0.005  (number, >= 0)" in text and "  env.push_robots = true  (true/false)" in text
+    assert "  ecim.mcrf_subsample = 0.25  (number, in (0, 1])" in text  # a field's range, from its annotation
     assert S.field_docs(C.PPOConfig)["learning_rate"] in text
     # a reward weight's help says what its term computes, from the term's one docstring in task.py
     from ecim_ref.task import REWARD_TERMS
