@@ -33,8 +33,8 @@ def training_fall_share(metrics: list[dict], iteration: int, cfg: dict, window: 
 
 
 def main(argv=None) -> int:
-    import torch
     from ecim_ref.arguments import OneLineParser, positive_float, positive_int
+    from ecim_ref.run_folder import CheckpointError, load_checkpoint
     from ecim_ref.tools import bench
     p = OneLineParser(prog="budget_study.py", description=__doc__.split("\n")[0])
     p.add_argument("run", type=Path)
@@ -51,9 +51,10 @@ def main(argv=None) -> int:
     metrics, evals = _rows(a.run / "metrics.csv"), {int(r["iteration"]): r for r in _rows(a.run / "eval.csv")}
     out = []
     for ck in a.checkpoints:
-        if not ck.is_file():
-            p.error(f"checkpoints: no file {ck}")
-        it = int(torch.load(ck, map_location="cpu", weights_only=False)["iteration"])
+        try:
+            it = int(load_checkpoint(ck)["iteration"])
+        except CheckpointError as e:
+            p.error(f"checkpoints: {e}")
         ev = evals.get(it, {})
         row = dict(checkpoint=str(ck), iteration=it,
                    env_steps=it * cfg["resolved_budget"]["num_envs"] * cfg["resolved_budget"]["num_steps"],

@@ -73,7 +73,7 @@ def play(args) -> dict:
         raise ValueError(f"--out must end in .gif or .mp4, got {args.out}")
     width = args.width or (640 if suffix == ".mp4" else 400)
     height = args.height or (480 if suffix == ".mp4" else 300)
-    checkpoints = args.checkpoint if isinstance(args.checkpoint, (list, tuple)) else [args.checkpoint]
+    checkpoints = args.checkpoint
     loaded = [load_policy(c) for c in checkpoints]
     cfg = loaded[0][1]
     env_cfg = video.env_config_of(cfg)
