@@ -18,7 +18,8 @@ What the paper leaves open and what we chose
   the evaluation robots). Never from the training episodes of metrics.csv:
   under the terrain curriculum a faster learner is promoted to harder rows
   and logs *lower* training returns. metrics.csv gives only the curriculum's
-  terrain level.
+  terrain level, on the terrains whose rows differ (`CURRICULUM_TERRAINS`;
+  flat ground's rows are one plane, so there it is left empty).
 * Final value of a run (`final_value`; the final return is `final_return`,
   the one definition of the rule, also for the sweep's ranking): the mean of
   its last `final_evals` (`FINAL_EVALS`, 3) evaluations, the same number on
@@ -82,6 +83,8 @@ R_STAR_FRACTION, FINAL_FRACTION, K_DEFAULT = 0.9, 0.1, 1
 FINAL_EVALS = 3
 """A run's final value is the mean of its last this many evaluations (FINAL_FRACTION: the share of the
 logged iterations a training-log figure, the terrain level, is averaged over)."""
+CURRICULUM_TERRAINS = TERRAIN_GROUPS["medium"] + TERRAIN_GROUPS["complex"]
+"""The terrains whose curriculum rows differ; flat ground's ten rows are one plane, so its level says nothing."""
 
 
 @dataclass(frozen=True)
@@ -236,7 +239,8 @@ def analyse(runs, r_star_fraction: float = R_STAR_FRACTION, final_evals: int = F
                    steps_censored=cens)
         row.update({k: final_value(r, k, final_evals) for k in EVAL_KEYS})
         row["reward"] = fin
-        row["terrain_level"] = final_training_value(r, "terrain_level")
+        row["terrain_level"] = (final_training_value(r, "terrain_level") if r.terrain in CURRICULUM_TERRAINS
+                                else math.nan)
         per_run.append(row)
     a = Analysis(runs, budget, K, r_star_fraction, final_evals, n_boot, r_star, per_run, {}, variants, terrains)
     for v in variants:

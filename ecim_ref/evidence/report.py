@@ -281,7 +281,8 @@ def render_markdown(a: Analysis, figure_names, claim_rows: list[dict], diffs: li
           "censored at its last evaluation (\"> budget\") and stays in the mean, which is then a lower bound, "
           "printed `> X` with `k/N censored`.",
           "* Beside the paper: Pitch in rad, Acc in g, Torque as a fraction of 80 N·m; SI values in their own rows. "
-          "Terrain level: the curriculum's mean row of the training robots over the final iterations.",
+          "Terrain level: the curriculum's mean row of the training robots over the final iterations "
+          "(medium and complex terrains; flat ground's rows are one plane).",
           f"* Cells: `mean [95 % interval] (paper)` over seeds: mean +- Student's t (n - 1 degrees of freedom) x the "
           f"bootstrap standard error (every resample enumerated where there are at most {A.S.EXACT_MAX:,}: "
           f"n^n for n seeds, 27 for three; else {a.n_boot} seeded random ones); `(1 seed)`: "

@@ -24,7 +24,8 @@ What the paper leaves open and what we chose
   over seeds and over the column's evaluations; grey = no evaluation there.
 * terrain_level.png (not in the paper): the curriculum's mean terrain level
   of the training robots (metrics.csv), the headline figure on terrains where
-  the curriculum promotes; drawn when the runs log it.
+  the curriculum promotes (the medium and complex ones: flat ground's rows
+  are one plane, so it has no panel); drawn when the runs log it.
 * Figs. 7-9: the periodic deterministic evaluations (eval.csv, every
   `eval_every` iterations and at the end), not the training rollouts: pitch
   RMS in rad (eq. (23)), joint-acceleration RMS in rad/s^2 (eq. (20), the
@@ -47,7 +48,7 @@ import warnings
 
 import numpy as np
 
-from .analysis import TERRAIN_LABEL, Analysis
+from .analysis import CURRICULUM_TERRAINS, TERRAIN_LABEL, Analysis
 from ..config import VARIANTS
 
 COLORS = dict(zip(VARIANTS, ("tab:blue", "tab:red", "tab:green", "tab:orange", "tab:purple")))
@@ -57,9 +58,10 @@ CURVES = (("fig7_pitch_rms.png", "pitch_rms", "pitch RMS [rad]", "Fig. 7-like: p
           ("fig9_torque_rms.png", "torque_rms_si", "torque RMS [N·m]", "Fig. 9-like: torque RMS over training"))
 
 
-def _grid(a: Analysis, title: str):
+def _grid(a: Analysis, title: str, terrains: tuple | None = None):
     from matplotlib.figure import Figure
-    n = len(a.terrains)
+    terrains = a.terrains if terrains is None else terrains
+    n = len(terrains)
     nc = min(3, n)
     nr = -(-n // nc)
     fig = Figure(figsize=(4.8 * nc, 3.5 * nr + 0.5), layout="constrained")
@@ -67,7 +69,7 @@ def _grid(a: Analysis, title: str):
     for ax in axes[n:]:
         ax.set_visible(False)
     fig.suptitle(textwrap.fill(title, width=48 * nc), fontsize=10)  # wrapped to the figure's width
-    return fig, dict(zip(a.terrains, axes))
+    return fig, dict(zip(terrains, axes))
 
 
 def _png(fig) -> bytes:
@@ -94,8 +96,8 @@ def _over_seeds(a: Analysis, v: str, t: str, get):
     return X[ok], m[ok], lo[ok], hi[ok], len(xy)
 
 
-def _curves(a: Analysis, title: str, ylabel: str, get, r_star: bool = False) -> bytes:
-    fig, axes = _grid(a, title + " (line: mean over seeds; band: min..max over seeds)")
+def _curves(a: Analysis, title: str, ylabel: str, get, r_star: bool = False, terrains: tuple | None = None) -> bytes:
+    fig, axes = _grid(a, title + " (line: mean over seeds; band: min..max over seeds)", terrains)
     for t, ax in axes.items():
         drawn = 0
         for v in a.variants:
@@ -156,8 +158,9 @@ def figures(a: Analysis) -> dict:
         "fig6_reward_heatmaps.png": _heatmaps(a)}
     for name, key, ylabel, title in CURVES:
         out[name] = _curves(a, title + " (evaluations)", ylabel, lambda r, k=key: (r.ev("env_steps"), r.ev(k)))
-    if any(np.isfinite(r.col("terrain_level")).any() for r in a.runs):
+    levelled = tuple(t for t in a.terrains if t in CURRICULUM_TERRAINS)  # flat's rows are one plane
+    if any(np.isfinite(r.col("terrain_level")).any() for r in a.runs if r.terrain in levelled):
         out["terrain_level.png"] = _curves(a, "Curriculum: mean terrain level of the training robots",
                                            "terrain level (row)",
-                                           lambda r: (r.col("env_steps"), r.col("terrain_level")))
+                                           lambda r: (r.col("env_steps"), r.col("terrain_level")), terrains=levelled)
     return out

@@ -476,3 +476,6 @@ def test_the_curriculum_terrains_get_their_terrain_level_table(tmp_path, results
     rows = [x for x in Path(results[1]).read_text().split("## The curriculum terrains")[1].split("\n## ")[0]
             .splitlines() if x.startswith("| ") and "Terrain" not in x and "---" not in x]
     assert [x.split("|")[1].strip() for x in rows] == ["Rough"]  # flat ground has no curriculum row here
+    per_run = _csv(results[0] / "report/tables/per_run.csv")  # both log a level; flat's rows are one plane
+    assert {r["terrain"] for r in per_run if r["terrain_level"] not in ("", "nan")} == {"rough"}
+    assert {r["terrain"] for r in per_run} == {"flat", "rough"}
