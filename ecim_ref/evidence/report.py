@@ -134,7 +134,8 @@ def difference_tables(a: Analysis, diffs: list[dict]) -> list[str]:
                 txt = interval_text(dict(estimate=d["diff"], lo=d["ci_lo"], hi=d["ci_hi"], bound=d["bound"],
                                          n_min=d["n_pairs"]), signed(m.fmt))
                 cells.append(f"**{txt}**" if d["sign"] != "open" else txt)
-            body.append([f"{m.label} [{m.unit}]"] + cells)
+            if any(c != NA for c in cells):  # a metric this terrain has no value of (flat's terrain level)
+                body.append([f"{m.label} [{m.unit}]"] + cells)
         L += [f"### {A.TERRAIN_LABEL[t]}", ""] + _md_table(["Metric"] + comps, body) + [""]
     return L or ["No terrain has two variants to compare.", ""]
 

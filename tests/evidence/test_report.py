@@ -479,3 +479,5 @@ def test_the_curriculum_terrains_get_their_terrain_level_table(tmp_path, results
     per_run = _csv(results[0] / "report/tables/per_run.csv")  # both log a level; flat's rows are one plane
     assert {r["terrain"] for r in per_run if r["terrain_level"] not in ("", "nan")} == {"rough"}
     assert {r["terrain"] for r in per_run} == {"flat", "rough"}
+    flat = Path(results[1]).read_text().split("## Paired differences")[1].split("### Flat")[1].split("\n### ")[0]
+    assert "| Reward [" in flat and "| Terrain level [" not in flat  # no row of empty cells
