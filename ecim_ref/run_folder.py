@@ -53,8 +53,10 @@ def is_finished(out: Path, iterations: int) -> bool:
 
 
 def machine() -> dict:
-    """The CPU model and the library versions a run's bits depend on: the same commit and seed
-    give the same bits only on the same CPU type and library builds (README, Determinism)."""
+    """The CPU model, torch's CPU level (`torch_cpu`: the vector instructions its kernels use,
+    e.g. AVX2 or AVX512; one "AMD EPYC" model name covers both) and the library versions a run's
+    bits depend on: the same commit and seed give the same bits only on the same CPU type and
+    library builds (README, Determinism)."""
     import mujoco
     import numpy as np
     import torch
@@ -66,8 +68,9 @@ def machine() -> dict:
                 break
     except OSError:
         pass
-    return {"cpu": cpu, "arch": platform.machine(), "python": platform.python_version(),
-            "numpy": np.__version__, "torch": torch.__version__, "mujoco": mujoco.__version__}
+    return {"cpu": cpu, "torch_cpu": torch.backends.cpu.get_cpu_capability(), "arch": platform.machine(),
+            "python": platform.python_version(), "numpy": np.__version__, "torch": torch.__version__,
+            "mujoco": mujoco.__version__}
 
 
 def code_version() -> dict:

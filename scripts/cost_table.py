@@ -1,6 +1,6 @@
 """What a training iteration costs, from the committed runs' own timing.csv, and what the plan left costs.
 
-    python scripts/cost_table.py evidence [--json FILE] [--terrain-factor T=F ...]
+    python scripts/cost_table.py evidence [--also ROOT ...] [--json FILE] [--terrain-factor T=F ...]
 
 Per (terrain, variant): the runs, the median over all their iterations of the collection, learning
 and whole-iteration (collection + learning) seconds, and each variant's ratio to PPO on the same
@@ -11,6 +11,8 @@ variant) with no run takes PPO's collection and learning on that terrain, each t
 median ratio to PPO over the terrains where both ran (an ablation with no run: ECIM's); a terrain
 with no run at all takes rough's learning and rough's collection times its `--terrain-factor` (the
 terrain's cost of a policy step relative to rough, as `python -m ecim_ref bench env` measures it).
+`--also ROOT` adds the timing.csv of ROOT/runs/... (a run set apart from the plan, e.g. one made
+with another MuJoCo build) to the measurements; only `evidence`'s runs count as done.
 
 Absolute seconds depend on the machine (config.json records the CPU) and on other work beside a
 run; ratios within one machine type are the figures to quote.
@@ -28,10 +30,11 @@ from ecim_ref.files import read_csv as _rows  # noqa: E402
 
 
 
-def measured(evidence: Path) -> dict:
-    """(terrain, variant) -> dict(runs, iterations, collect_s, learn_s, iteration_s, eval_s) medians."""
+def measured(evidence: Path, *also: Path) -> dict:
+    """(terrain, variant) -> dict(runs, iterations, collect_s, learn_s, iteration_s, eval_s) medians,
+    over the runs of `evidence` and of each `also` root."""
     pooled: dict = {}
-    for t in sorted((evidence / "runs").glob("*/*/seed*/timing.csv")):
+    for t in sorted(t for root in (evidence, *also) for t in (root / "runs").glob("*/*/seed*/timing.csv")):
         variant, terrain = t.parts[-4], t.parts[-3]
         p = pooled.setdefault((terrain, variant), dict(runs=0, c=[], lr=[], e=[]))
         p["runs"] += 1
@@ -110,6 +113,8 @@ def main(argv=None) -> int:
     from ecim_ref.arguments import OneLineParser
     p = OneLineParser(prog="cost_table.py", description=__doc__.split("\n")[0])
     p.add_argument("evidence", type=Path)
+    p.add_argument("--also", type=Path, action="append", default=[], metavar="ROOT",
+                   help="another results folder whose runs' timing.csv count as measurements")
     p.add_argument("--json", type=Path, default=None, help="also write the figures as JSON")
     p.add_argument("--terrain-factor", action="append", default=[], metavar="T=F",
                    help="a terrain's iteration cost relative to rough (bench train), for terrains with no run")
@@ -120,7 +125,10 @@ def main(argv=None) -> int:
         p.error(f"--terrain-factor takes TERRAIN=NUMBER, got {a.terrain_factor}")
     if not (a.evidence / "runs").is_dir():
         p.error(f"evidence: no runs/ folder under {a.evidence}")
-    m = measured(a.evidence)
+    for root in a.also:
+        if not (root / "runs").is_dir():
+            p.error(f"--also: no runs/ folder under {root}")
+    m = measured(a.evidence, *a.also)
     rows = ratios(m)
     print("| terrain | variant | runs | iterations | collection s | learning s | iteration s | x PPO | learner x PPO |")
     print("|---|---|---|---|---|---|---|---|---|")

@@ -7,7 +7,9 @@ logged, with the slim policy.pt) or partial (iterations logged, and whether a ch
 there to resume from); wall time (the sum of timing.csv's collect, learn and evaluation seconds:
 run setup and checkpoint writes not counted; other work beside a run makes it longer); the commit
 it started at (config.json `code`, with `+` if it was resumed at another, `dirty` if the package
-differed from it); the last evaluation's reward, distance and falls (eval.csv).
+differed from it); the machine (config.json `code.machine`: MuJoCo's version, whose height-field
+contact differs between 4.1.0 and 4.2.0, and torch's CPU level where recorded); the last
+evaluation's reward, distance and falls (eval.csv).
 """
 import json
 import sys
@@ -38,11 +40,13 @@ def status(run: Path) -> str:
     commit = (code.get("commit") or "?")[:7] + (" dirty" if code.get("dirty") else "")
     if any((r.get("commit") or "")[:7] != commit[:7] for r in cfg.get("resumed") or []):
         commit += " +"
+    m = code.get("machine") or {}
+    built = f"MuJoCo {m.get('mujoco', '?')}" + (f", {m['torch_cpu']}" if m.get("torch_cpu") else "")
     ev = rows(run / "eval.csv")
     last = (f"{float(ev[-1]['reward']):.2f}, {float(ev[-1]['distance']):.2f} m, {int(float(ev[-1]['falls']))}"
             if ev else "—")
     name = "/".join(run.parts[-3:])
-    return f"| {name} | {state} | {secs / 60:.1f} min | {commit} | {last} |"
+    return f"| {name} | {state} | {secs / 60:.1f} min | {commit} | {built} | {last} |"
 
 
 def main(root: Path) -> int:
@@ -50,8 +54,8 @@ def main(root: Path) -> int:
     if not runs:
         print(f"error: no runs/<variant>/<terrain>/seed<k>/config.json under {root}", file=sys.stderr)
         return 2
-    print("| run | state | wall time | commit | last evaluation: reward, distance, falls |")
-    print("|---|---|---|---|---|")
+    print("| run | state | wall time | commit | built with | last evaluation: reward, distance, falls |")
+    print("|---|---|---|---|---|---|")
     for c in runs:
         print(status(c.parent))
     return 0

@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Create ./.venv and install ecim_ref into it, idempotently.
 # Sourced by tests/run.sh and reproduce.sh; needs only python3 and pip.
-# torch is pinned to 2.13.0 here (a CPU build lies on the project's machines);
-# the package itself only asks for torch>=2.2, so other machines may differ.
+# torch is pinned to 2.13.0 here (a CPU build lies on the project's machines)
+# and MuJoCo to 4.1.0, the build the evidence runs use: height-field contact
+# differs between 4.1.0 and 4.2.0 (README, Determinism). The package itself
+# only asks for ranges, so other machines may differ.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="${ECIM_VENV:-$ROOT/.venv}"
@@ -11,7 +13,8 @@ STAMP="$VENV/.ecim_ref_installed"
 if [ ! -x "$PY" ]; then
     python3 -m venv "$VENV"
 fi
-want="$(cat "$ROOT/pyproject.toml" | cksum)"
+MUJOCO_VERSION="${ECIM_MUJOCO_VERSION:-4.2.0}"
+want="$(cat "$ROOT/pyproject.toml" | cksum) mujoco==$MUJOCO_VERSION"
 LOG="$VENV/install.log"
 pip_quiet() {  # pip's chatter goes to $LOG; shown only if the install fails
     if ! "$PY" -m pip install -q "$@" >>"$LOG" 2>&1; then
@@ -27,6 +30,9 @@ if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$want" ]; then
         pip_quiet "torch==${ECIM_TORCH_VERSION:-2.13.0}"
     fi
     pip_quiet -e "$ROOT[test]"
+    if [ "$("$PY" -c "import mujoco; print(mujoco.__version__)")" != "$MUJOCO_VERSION" ]; then
+        pip_quiet "mujoco==$MUJOCO_VERSION" "mujoco-core==$MUJOCO_VERSION"
+    fi
     echo "$want" > "$STAMP"
 fi
 export ECIM_PY="$PY"

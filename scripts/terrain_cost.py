@@ -1,6 +1,6 @@
 """What a policy step costs on each terrain, relative to rough, with robots that walk.
 
-    python scripts/terrain_cost.py [--policy evidence/runs/ppo/rough/seed1/policy.pt] [--robots 1024]
+    python scripts/terrain_cost.py [--policy evidence/mujoco_4.1.0/runs/ppo/rough/seed1/policy.pt] [--robots 1024]
                                    [--steps 60] [--json FILE]
 
 A zero action leaves the robots standing on their spawn platforms, where every terrain costs the same;
@@ -30,7 +30,7 @@ def main(argv=None) -> int:
     from ecim_ref.evaluate import load_policy
     from ecim_ref.media.video import env_config_of
     p = OneLineParser(prog="terrain_cost.py", description=__doc__.split("\n")[0])
-    p.add_argument("--policy", type=Path, default=ROOT / "evidence/runs/ppo/rough/seed1/policy.pt")
+    p.add_argument("--policy", type=Path, default=ROOT / "evidence/mujoco_4.1.0/runs/ppo/rough/seed1/policy.pt")
     p.add_argument("--robots", type=positive_int, default=1024)
     p.add_argument("--steps", type=positive_int, default=60)
     p.add_argument("--json", type=Path, default=None)

@@ -16,6 +16,6 @@ start = next(i for i, x in enumerate(lines) if x.startswith("| run | state"))
 end = next(i for i in range(start, len(lines)) if not lines[i].startswith("|"))
 table = subprocess.run([sys.executable, str(ROOT / "scripts" / "evidence_status.py"), str(ROOT / "evidence")],
                        check=True, capture_output=True, text=True).stdout.rstrip("\n").split("\n")
-table.append("| every other run | not yet run | | | |")
+table.append("| every other run | not yet run | | | | |")
 readme.write_text("\n".join(lines[:start] + table + lines[end:]))
 print(f"{readme}: {len(table) - 3} runs")

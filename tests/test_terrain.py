@@ -1,11 +1,15 @@
 """Tests for ecim_ref.terrain: geometry of each terrain, purity, and agreement
 of Terrain.height_at with the surface MuJoCo ray-casts and collides with."""
+from pathlib import Path
+
 import mujoco
 import numpy as np
 import pytest
 
 from ecim_ref.config import TERRAINS
 from ecim_ref.terrain import make_terrain
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 GROUPS_0_TO_2 = np.array([1, 1, 1, 0, 0, 0], np.uint8)   # rays see the terrain, not probes
@@ -272,3 +276,17 @@ def test_height_at_torch_is_the_same_surface_as_height_at(name):
     got32 = t.height_at_torch(torch.tensor(x, dtype=torch.float32), torch.tensor(y, dtype=torch.float32)).numpy()
     assert np.abs(got64 - ref).max() < 1e-12
     assert np.abs(got32 - ref).max() < 1e-4 * max(1.0, np.abs(ref).max())
+
+
+@pytest.mark.mujoco
+def test_a_foot_on_a_flat_height_field_touches_as_on_the_plane():
+    """Every terrain but flat is a height field, so its contact must be the plane's: MuJoCo 4.2.0 (the
+    pinned build) gives a resting sphere one contact of the plane's depth; 4.1.0 gave it 6 shallower
+    ones, a stiffer ground (README, Determinism)."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("physics_fingerprint", ROOT / "scripts" / "physics_fingerprint.py")
+    pf = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(pf)
+    c = pf.sphere_contacts()
+    assert c["plane"][0] == 1 and c["height field"][0] == 1
+    assert c["height field"][1] == pytest.approx(c["plane"][1], rel=1e-6)

@@ -90,6 +90,7 @@ def test_config_records_the_machine_and_library_versions(tmp_path):
     m = json.loads((tmp_path / "config.json").read_text())["code"]["machine"]
     assert (m["torch"], m["mujoco"], m["numpy"]) == (torch.__version__, mujoco.__version__, np.__version__)
     assert m["python"] == "%d.%d.%d" % sys.version_info[:3] and m["cpu"] and m["arch"]
+    assert m["torch_cpu"] == torch.backends.cpu.get_cpu_capability()
 
 
 def test_config_records_how_the_run_is_evaluated_and_still_loads(tmp_path):

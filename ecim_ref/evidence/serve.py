@@ -25,7 +25,7 @@ What it does, and the choices
 3. A provenance check: the first K iterations (K = 10) of one committed run
    per variant (`check_runs`: the plan's first run of that variant with a
    logged row that was made on this machine, i.e. whose config.json records
-   this CPU model and these library versions, train.machine(), since only
+   this CPU model and these library versions, run_folder.machine(), since only
    there can the bits repeat; else the first with a logged row) are
    re-run from its config.json (`settings.load_config`: the same seed, thread
    counts and settings; `train.train(..., stop_after=K)` with the periodic
@@ -145,14 +145,21 @@ def _commit_text(code: dict) -> str:
 
 def check_runs(plan, here: dict) -> list:
     """The run of each variant (plan order) that the provenance check re-runs: the first with a
-    logged row whose config.json `code.machine` equals `here` (train.machine()), else the first
-    with a logged row; variants without one are left out."""
+    logged row whose config.json `code.machine` is `here` (run_folder.machine(); `same_machine`),
+    else the first with a logged row; variants without one are left out."""
     out = []
     for v in dict.fromkeys(r.cfg.variant for r in plan):
         runs = [r for r in plan if r.cfg.variant == v and r.done]
-        same = [r for r in runs if (_load_json(r.out / "config.json").get("code") or {}).get("machine") == here]
+        same = [r for r in runs if same_machine((_load_json(r.out / "config.json").get("code") or {}).get("machine"), here)]
         out += (same or runs)[:1]
     return out
+
+
+def same_machine(made: dict | None, here: dict) -> bool:
+    """Whether a run's recorded machine() is `here`: every field both records hold is equal (a run
+    recorded before a field was added, e.g. `torch_cpu`, is matched on the others); no record, no."""
+    shared = set(made or {}) & set(here)
+    return bool(shared) and all(made[k] == here[k] for k in shared)
 
 
 def fresh_evaluation(run_dir: Path, eval_seed: int = FRESH_EVAL_SEED) -> tuple[dict, float]:

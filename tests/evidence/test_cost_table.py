@@ -36,6 +36,17 @@ def test_medians_pool_every_iteration_of_a_variant_and_ratios_are_to_ppo_on_the_
     assert ct._part_ratio(m, "ecim_minus_mcrf", "learn_s") == pytest.approx(3)  # no run yet: ECIM's ratio
 
 
+def test_another_root_adds_its_timing_to_the_measurements(tmp_path):
+    ct = _load()
+    _timing(tmp_path / "evidence/runs/ppo/flat/seed1", [1, 1, 1], [1, 1, 1])
+    _timing(tmp_path / "apart/runs/ppo/rough/seed1", [5, 6, 7], [2, 2, 2])
+    _timing(tmp_path / "apart/runs/ppo/flat/seed2", [3, 3], [1, 1])
+    assert ("rough", "ppo") not in ct.measured(tmp_path / "evidence")
+    m = ct.measured(tmp_path / "evidence", tmp_path / "apart")
+    assert m[("rough", "ppo")]["collect_s"] == 6 and m[("flat", "ppo")]["runs"] == 2
+    assert m[("flat", "ppo")]["collect_s"] == 1  # median of 1, 1, 1, 3, 3
+
+
 def test_the_budget_studys_training_fall_share_counts_episodes_beyond_the_time_outs():
     spec = importlib.util.spec_from_file_location("budget_study", ROOT / "scripts" / "budget_study.py")
     bs = importlib.util.module_from_spec(spec)

@@ -369,3 +369,14 @@ def test_the_provenance_check_prefers_a_run_made_on_this_machine(tmp_path):
             run("ecim", 1, 0, here), run("ecim", 2, 500, {**here, "torch": "2.2.0"}), run("ecim", 3, 500),
             run("ecim_minus_mcrf", 1, 0)]
     assert [(r.cfg.variant, r.out.name) for r in check_runs(plan, here)] == [("ppo", "seed2"), ("ecim", "seed2")]
+
+
+def test_a_machine_matches_on_the_fields_both_records_hold():
+    """torch's CPU level parts an AVX-512 EPYC from an AVX2 one that the model name does not; a run
+    recorded before that field was added is matched on the rest."""
+    from ecim_ref.evidence.serve import same_machine
+    here = {"cpu": "AMD EPYC", "torch_cpu": "AVX512", "mujoco": "4.1.0"}
+    assert same_machine({"cpu": "AMD EPYC", "mujoco": "4.1.0"}, here)
+    assert not same_machine({**here, "torch_cpu": "AVX2"}, here)
+    assert not same_machine({"cpu": "AMD EPYC", "mujoco": "4.2.0"}, here)
+    assert not same_machine(None, here) and not same_machine({"gpu": "x"}, here)
