@@ -2,8 +2,11 @@
 
 `tests/test_golden.py` trains the same runs afresh and compares them with the
 files here, to a tolerance tight enough to catch a changed formula and loose
-enough for another x86 CPU. A deliberate change of the numbers regenerates
-them with one command (and the commit says why):
+enough for another x86 CPU. The physics depends on MuJoCo's build (a height
+field's contacts differ between 4.1.0 and 4.2.0; README, Determinism), so
+`build.json` here names the MuJoCo version the files were made with. A
+deliberate change of the numbers regenerates them with one command (and the
+commit says why):
 
     .venv/bin/python tests/golden.py
 """
@@ -18,6 +21,8 @@ HERE = Path(__file__).resolve().parent
 GOLDEN = HERE / "golden"
 TERRAIN = "rough"
 FILES = ("metrics.csv", "eval.csv")
+BUILD = GOLDEN / "build.json"
+"""{"mujoco": version} of the MuJoCo build the golden files were made with (`regenerate` writes it)."""
 RTOL, ATOL = 1e-3, 1e-5
 """Relative and absolute tolerance per value (measured CPU-to-CPU noise is far below)."""
 
@@ -59,10 +64,20 @@ def differences(fresh: Path, golden: Path) -> list[str]:
     return out
 
 
+def built_with() -> dict:
+    """The build the golden files were made with (BUILD)."""
+    import json
+    return json.loads(BUILD.read_text())
+
+
 def regenerate() -> None:
-    from ecim_ref.config import VARIANTS
+    import json
     import shutil
     import tempfile
+
+    import mujoco
+
+    from ecim_ref.config import VARIANTS
 
     for v in VARIANTS:
         with tempfile.TemporaryDirectory() as d:
@@ -72,6 +87,8 @@ def regenerate() -> None:
             for name in FILES:
                 shutil.copyfile(Path(d) / name, dest / name)
         print(f"wrote {GOLDEN / v}")
+    BUILD.write_text(json.dumps({"mujoco": mujoco.__version__}) + "\n")
+    print(f"wrote {BUILD}")
 
 
 if __name__ == "__main__":

@@ -7,25 +7,21 @@ from ecim_ref.config import VARIANTS
 
 pytestmark = [pytest.mark.mujoco, pytest.mark.slow]
 
-GOLDEN_CPU_CAPABILITY = "AVX2"
-"""torch's CPU kernel level (torch.backends.cpu.get_cpu_capability) of the machine type the golden run repeats
-on: bits repeat on one CPU type only. On an AVX-512 AMD EPYC (family 25, model 17; 2026-12-19) the landed code's
-smoke runs part from the golden in iteration 1's learning statistics (relative 3e-3), and neither
-ATEN_CPU_CAPABILITY=avx2 nor MKL_CBWR=AVX2 brings them back. AVX2 is inferred, not read off: the golden passed on
-every earlier machine of this project, all reported as "AMD EPYC", and EPYCs before family 25 model 17 have no
-AVX-512."""
-
-
-def _skip_on_another_cpu_type():
-    import torch
-    level = torch.backends.cpu.get_cpu_capability()
-    if level != GOLDEN_CPU_CAPABILITY:
-        pytest.skip(f"the golden run repeats bit for bit on {GOLDEN_CPU_CAPABILITY} machines only; this one is {level}")
+def _skip_on_another_mujoco_build():
+    """The golden files hold one MuJoCo build's physics (tests/golden/build.json): under another the rough
+    ground's contacts differ and the runs part in iteration 1, so the comparison would say nothing about the
+    code. Across CPU types it has held: the files made under 4.1.0 on earlier AMD EPYC machines repeat byte
+    for byte on an AVX512 one under 4.1.0 (2026-12-19)."""
+    import mujoco
+    want = golden.built_with()["mujoco"]
+    if mujoco.__version__ != want:
+        pytest.skip(f"the golden run was made with MuJoCo {want}; this is {mujoco.__version__} "
+                    "(scripts/setup_venv.sh installs the pinned build)")
 
 
 @pytest.mark.parametrize("variant", VARIANTS)
 def test_fresh_smoke_run_matches_the_golden_run(variant, tmp_path):
-    _skip_on_another_cpu_type()
+    _skip_on_another_mujoco_build()
     diff = golden.differences(golden.run(variant, tmp_path), golden.GOLDEN / variant)
     assert not diff, (f"{len(diff)} values differ from tests/golden/{variant} (regenerate deliberately with "
                       f"`.venv/bin/python tests/golden.py`): " + "; ".join(diff[:5]))
