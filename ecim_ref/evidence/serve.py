@@ -130,6 +130,16 @@ def provenance(run_dir: Path, k: int = CHECK_ITERATIONS) -> tuple[dict, float]:
                 checked_at=_commit_text(now)), time.perf_counter() - t0
 
 
+def _shown(folder: Path) -> str:
+    """`folder` as the report names it: relative to the working directory where it lies inside it (the
+    report then names no machine's path), else as given."""
+    folder = Path(folder)
+    try:
+        return str(folder.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(folder)
+
+
 def _load_json(path: Path) -> dict:
     try:
         return json.loads(Path(path).read_text())
@@ -268,7 +278,7 @@ def serve(plan, out=None, check_iterations: int = CHECK_ITERATIONS, eval_seed: i
             c, secs = provenance(r.out, check_iterations)
             checks.append(c)
             echo(f"provenance {provenance_line(c)} ({secs:.0f} s)")
-    served = dict(status=status, fresh=fresh, provenance=checks, eval_seed=eval_seed, evidence=str(evidence),
+    served = dict(status=status, fresh=fresh, provenance=checks, eval_seed=eval_seed, evidence=_shown(evidence),
                   check_iterations=check_iterations, gait=gaits, diagrams=diagrams)
     md = build_report(evidence, out / "report", served=served, finished_only=True)
     echo(f"report: {md}")

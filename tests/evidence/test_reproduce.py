@@ -380,3 +380,11 @@ def test_a_machine_matches_on_the_fields_both_records_hold():
     assert not same_machine({**here, "torch_cpu": "AVX2"}, here)
     assert not same_machine({"cpu": "AMD EPYC", "mujoco": "4.2.0"}, here)
     assert not same_machine(None, here) and not same_machine({"gpu": "x"}, here)
+
+
+def test_the_served_folder_is_named_relative_to_the_working_directory(tmp_path, monkeypatch):
+    from ecim_ref.evidence.serve import _shown
+    (tmp_path / "x" / "evidence").mkdir(parents=True)
+    monkeypatch.chdir(tmp_path / "x")
+    assert _shown(tmp_path / "x" / "evidence") == "evidence"
+    assert _shown(tmp_path) == str(tmp_path)  # outside the working directory: as given
