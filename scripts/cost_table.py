@@ -12,7 +12,9 @@ median ratio to PPO over the terrains where both ran (an ablation with no run: E
 with no run at all takes rough's learning and rough's collection times its `--terrain-factor` (the
 terrain's cost of a policy step relative to rough, as `python -m ecim_ref bench env` measures it).
 `--also ROOT` adds the timing.csv of ROOT/runs/... (a run set apart from the plan, e.g. one made
-with another MuJoCo build) to the measurements; only `evidence`'s runs count as done.
+with another MuJoCo build) to the measurements; only `evidence`'s runs count as done, and a
+`--terrain-factor` given for a terrain with no run in `evidence` takes precedence over an `--also`
+measurement of it (the factor then scales that rough run to the build in use).
 
 Absolute seconds depend on the machine (config.json records the CPU) and on other work beside a
 run; ratios within one machine type are the figures to quote.
@@ -70,8 +72,11 @@ def _part_ratio(m: dict, variant: str, part: str) -> float:
     return statistics.median(xs) if xs else 1.0
 
 
-def estimate(m: dict, factors: dict) -> list[dict]:
-    """The evidence plan's runs not yet finished, with their estimated hours."""
+def estimate(m: dict, factors: dict, own: set | None = None) -> list[dict]:
+    """The evidence plan's runs not yet finished, with their estimated hours. `own`: the (terrain,
+    variant) keys of `m` measured in the evidence folder itself (default: all of them); a terrain
+    with none of its own and a factor takes rough's figures times the factor."""
+    own = set(m) if own is None else own
     from ecim_ref.evidence.plan import EVIDENCE, make_plan
     plan = make_plan("standard", out=ROOT / "evidence")
     out = []
@@ -80,10 +85,11 @@ def estimate(m: dict, factors: dict) -> list[dict]:
             continue
         t, v = r.cfg.terrain, r.cfg.variant
         b = r.cfg.resolved_budget()
-        if (t, v) in m:
+        scaled = t in factors and not any(k[0] == t for k in own)
+        if (t, v) in m and not scaled:
             it, how = m[(t, v)]["iteration_s"], "measured"
         else:
-            if (t, "ppo") in m:
+            if (t, "ppo") in m and not scaled:
                 c, lr, how = m[(t, "ppo")]["collect_s"], m[(t, "ppo")]["learn_s"], f"PPO on {t}"
             elif t in factors and ("rough", "ppo") in m:
                 c, lr = m[("rough", "ppo")]["collect_s"] * factors[t], m[("rough", "ppo")]["learn_s"]
@@ -129,6 +135,7 @@ def main(argv=None) -> int:
         if not (root / "runs").is_dir():
             p.error(f"--also: no runs/ folder under {root}")
     m = measured(a.evidence, *a.also)
+    own = set(measured(a.evidence))
     rows = ratios(m)
     print("| terrain | variant | runs | iterations | collection s | learning s | iteration s | x PPO | learner x PPO |")
     print("|---|---|---|---|---|---|---|---|---|")
@@ -136,7 +143,7 @@ def main(argv=None) -> int:
         print(f"| {r['terrain']} | {r['variant']} | {r['runs']} | {r['iterations']} | {r['collect_s']:.2f} | "
               f"{r['learn_s']:.2f} | {r['iteration_s']:.2f} | {_f(r['iteration_ratio'])} | {_f(r['learn_ratio'])} |")
     try:
-        left = estimate(m, factors)
+        left = estimate(m, factors, own)
     except ValueError as e:
         p.error(str(e))
     main_h = sum(r["hours"] for r in left if not r["optional"])

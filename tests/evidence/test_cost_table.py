@@ -58,3 +58,17 @@ def test_the_budget_studys_training_fall_share_counts_episodes_beyond_the_time_o
     assert bs.training_fall_share(metrics, 100, cfg) == pytest.approx(0.5)
     assert bs.training_fall_share(metrics, 50, cfg) == 0.0
     assert bs.training_fall_share(metrics, 75, cfg) == pytest.approx((37.5 - 25) / 37.5)  # 25 of each, mean 37.5
+
+
+def test_a_factor_scales_a_rough_run_measured_apart_but_not_one_of_the_evidence(tmp_path):
+    ct = _load()
+    f = lambda c, lr: dict(runs=1, iterations=10, collect_s=c, learn_s=lr, iteration_s=c + lr, eval_s=0.0)  # noqa: E731
+    m = {("rough", "ppo"): f(4.0, 1.0), ("flat", "ppo"): f(2.0, 1.0), ("flat", "ecim"): f(2.0, 2.0)}
+    for v in ("ecim_minus_aecpom", "ecim_minus_mcrf", "ecim_minus_imdeem"):
+        m[("flat", v)] = f(2.0, 2.0)
+    factors = dict(rough=0.5, slope=1.0, stairs_up=1.0, stairs_down=1.0, stepping_stones=1.0)
+    apart = {r["run"]: r for r in ct.estimate(m, factors, own={k for k in m if k[0] == "flat"})}
+    assert apart["ppo/rough/seed1"]["iteration_s"] == pytest.approx(4.0 * 0.5 + 1.0)
+    assert apart["ppo/rough/seed1"]["basis"] == "PPO on rough, collection x 0.50"
+    mine = {r["run"]: r for r in ct.estimate(m, factors)}  # rough measured in the evidence itself
+    assert mine["ppo/rough/seed1"]["iteration_s"] == pytest.approx(5.0) and mine["ppo/rough/seed1"]["basis"] == "measured"
