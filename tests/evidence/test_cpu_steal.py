@@ -1,18 +1,13 @@
 """scripts/cpu_steal.py: steal time as a share of all CPU time between two /proc/stat samples."""
-import importlib.util
 import math
 from pathlib import Path
 
 import pytest
-
-ROOT = Path(__file__).resolve().parents[2]
+from conftest import ROOT, load_module
 
 
 def _load():
-    spec = importlib.util.spec_from_file_location("cpu_steal", ROOT / "scripts" / "cpu_steal.py")
-    m = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(m)
-    return m
+    return load_module(ROOT / "scripts" / "cpu_steal.py")
 
 
 def test_shares_are_the_field_differences_over_the_total_difference():
