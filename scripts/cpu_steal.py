@@ -47,9 +47,12 @@ def main(argv=None) -> int:
     if a.samples < 0:
         p.error("argument --samples: must be >= 0")
     if not STAT.exists():
-        p.error("argument --interval: /proc/stat is not here (Linux only)")
+        p.error("/proc/stat is not here: steal time is read from it (Linux only)")
     header = a.out is None or not a.out.exists() or a.out.stat().st_size == 0
-    out = open(a.out, "a") if a.out else sys.stdout
+    try:
+        out = open(a.out, "a") if a.out else sys.stdout
+    except OSError as e:
+        p.error(f"argument --out: cannot append to {a.out}: {e.strerror}")
     if header:
         print("utc,steal_pct,user_pct,idle_pct", file=out, flush=True)
     prev, n = cpu_times(STAT.read_text().splitlines()[0]), 0
