@@ -193,15 +193,17 @@ class SceneRenderer:
 
 
 def _label(img: np.ndarray, text: str) -> np.ndarray:
-    """`text` in the top-left corner (Pillow when installed; else the image as it is)."""
+    """`text` in the top-left corner (Pillow when installed; else the image as it is), in Pillow's
+    fixed-width bitmap font (6 px a character, so the box fits and spaces stay wide)."""
     try:
-        from PIL import Image, ImageDraw
+        from PIL import Image, ImageDraw, ImageFont
     except ImportError:
         return img
+    load = getattr(ImageFont, "load_default_imagefont", ImageFont.load_default)
     im = Image.fromarray(img)
     d = ImageDraw.Draw(im)
     d.rectangle([0, 0, 8 + 6 * len(text), 16], fill=(255, 255, 255))
-    d.text((4, 3), text, fill=(20, 20, 20))
+    d.text((4, 3), text, fill=(20, 20, 20), font=load())
     return np.asarray(im)
 
 

@@ -186,3 +186,23 @@ def test_training_clips_change_no_number_of_training(tmp_path):
 
     assert run(tmp_path / "plain", False) == run(tmp_path / "video", True)
     assert sorted(p.name for p in (tmp_path / "video" / "videos").iterdir()) == ["iter_000002.gif", "iter_000003.gif"]
+
+
+def test_frame_labels_keep_their_spaces_and_fit_their_box():
+    """The label is drawn in a fixed-width font (6 px a character): a space is as wide as a letter,
+    so "ppo seed 1" does not read "pposeed 1", and the text ends inside its white box."""
+    pytest.importorskip("PIL")
+
+    def ink_columns(text):  # on a white image: the columns holding ink, and the white box's last column
+        img = video._label(np.full((20, 200, 3), 255, np.uint8), text)
+        cols = np.flatnonzero((img[:16, :, 0] < 128).any(axis=0))
+        plain = video._label(np.zeros((20, 200, 3), np.uint8), text)
+        box = np.flatnonzero((plain[0] == 255).all(axis=1))
+        return cols, box
+
+    for text in ("ab", "a b", "a    b"):
+        cols, box = ink_columns(text)
+        assert cols.max() < box.max()
+    cols1, _ = ink_columns("ab")
+    cols4, _ = ink_columns("a    b")
+    assert (cols4.max() - cols4.min()) - (cols1.max() - cols1.min()) == 4 * 6
