@@ -35,6 +35,12 @@ def main(argv=None) -> int:
     except argparse.ArgumentTypeError as e:
         print(f"error: --command: {e}", file=sys.stderr)
         return 2
+    if a.diagrams is not None:
+        try:
+            a.diagrams.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            print(f"error: --diagrams: cannot make the folder {a.diagrams}: {e.strerror}", file=sys.stderr)
+            return 2
     rows = []
     for v in VARIANTS:
         for run in sorted((a.results / "runs" / v / a.terrain).glob("seed*/policy.pt")):

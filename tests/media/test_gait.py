@@ -143,3 +143,30 @@ def test_a_gap_over_two_policy_samples_is_seen_by_the_task():
     assert r["short_gap_share"] == pytest.approx(1 / 3)
     assert r["short_gaps_seen_by_task"] == 0.0
     assert r["task_touchdowns_per_s"] == pytest.approx(2 / (96 * h))
+
+
+def _gait_table():
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("gait_table", ROOT / "scripts" / "gait_table.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_gait_table_makes_its_diagram_folder_and_names_a_bad_one(tmp_path, capsys):
+    """--diagrams DIR is made when missing (one PNG per run in it); a DIR that cannot be made is a
+    one-line error naming --diagrams, exit 2, nothing written."""
+    runs = tmp_path / "res" / "runs" / "ppo" / "flat" / "seed1"
+    runs.mkdir(parents=True)
+    (runs / "policy.pt").write_bytes(OLD_POLICY.read_bytes())
+    (runs.parent / "seed1" / "config.json").write_bytes((OLD_POLICY.parent / "config.json").read_bytes())
+    mod = _gait_table()
+    out = tmp_path / "new" / "diagrams"
+    assert mod.main([str(tmp_path / "res"), "--diagrams", str(out)]) == 0
+    assert [p.name for p in out.iterdir()] == ["ppo_flat_seed1.png"]
+    assert "ppo seed1" in capsys.readouterr().out
+    blocker = tmp_path / "a_file"
+    blocker.write_text("x")
+    assert mod.main([str(tmp_path / "res"), "--diagrams", str(blocker / "sub")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: --diagrams:") and "\n" not in err
