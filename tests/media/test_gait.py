@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from conftest import ROOT
+from conftest import ROOT, load_module
 from ecim_ref.media import gait
 
 OLD_POLICY = ROOT / "evidence" / "archive" / "runs" / "ppo" / "flat" / "seed1" / "policy.pt"
@@ -96,12 +96,9 @@ def test_robustness_without_pushes_repeats_from_its_seed():
     assert a["falls"] == b["falls"] and a["fall_commands"] == b["fall_commands"]
 
 
-def _bounce_study():
-    import importlib.util
-    spec = importlib.util.spec_from_file_location("bounce_study", ROOT / "scripts" / "bounce_study.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+def _script(name):
+    """scripts/<name>.py as a module (the scripts folder is not a package)."""
+    return load_module(ROOT / "scripts" / f"{name}.py")
 
 
 def test_a_force_flicker_is_a_short_gap_the_task_cannot_see_and_no_lift():
@@ -118,7 +115,7 @@ def test_a_force_flicker_is_a_short_gap_the_task_cannot_see_and_no_lift():
     depth = np.where(np.arange(160) < 64, 0.0002, -0.05)
     depth[128:] = 0.001
     v = np.zeros((160, 2))
-    r = _bounce_study().foot_view(f, v, depth, h, dec)
+    r = _script("bounce_study").foot_view(f, v, depth, h, dec)
     assert r["contacts_per_s"] == pytest.approx(3 / (160 * h))
     assert r["short_gap_share"] == pytest.approx(1 / 3)
     assert r["task_touchdowns_per_s"] == pytest.approx(2 / (160 * h))
@@ -139,28 +136,20 @@ def test_a_gap_over_two_policy_samples_is_seen_by_the_task():
     f[10:17] = 0.0  # 17.5 ms: a short gap over step 15
     f[24:44] = 0.0
     depth = np.where(f > 0, 0.001, -0.01)
-    r = _bounce_study().foot_view(f, np.zeros((96, 2)), depth, h, dec)
+    r = _script("bounce_study").foot_view(f, np.zeros((96, 2)), depth, h, dec)
     assert r["short_gap_share"] == pytest.approx(1 / 3)
     assert r["short_gaps_seen_by_task"] == 0.0
     assert r["task_touchdowns_per_s"] == pytest.approx(2 / (96 * h))
 
 
-def _gait_table():
-    import importlib.util
-    spec = importlib.util.spec_from_file_location("gait_table", ROOT / "scripts" / "gait_table.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 def test_gait_table_makes_its_diagram_folder_and_names_a_bad_one(tmp_path, capsys):
     """--diagrams DIR is made when missing (one PNG per run in it); a DIR that cannot be made is a
-    one-line error naming --diagrams, exit 2, nothing written."""
+    one-line error naming --diagrams, exit 2."""
     runs = tmp_path / "res" / "runs" / "ppo" / "flat" / "seed1"
     runs.mkdir(parents=True)
     (runs / "policy.pt").write_bytes(OLD_POLICY.read_bytes())
-    (runs.parent / "seed1" / "config.json").write_bytes((OLD_POLICY.parent / "config.json").read_bytes())
-    mod = _gait_table()
+    (runs / "config.json").write_bytes((OLD_POLICY.parent / "config.json").read_bytes())
+    mod = _script("gait_table")
     out = tmp_path / "new" / "diagrams"
     assert mod.main([str(tmp_path / "res"), "--diagrams", str(out)]) == 0
     assert [p.name for p in out.iterdir()] == ["ppo_flat_seed1.png"]
