@@ -17,7 +17,12 @@ with another MuJoCo build) to the measurements; only `evidence`'s runs count as 
 measurement of it (the factor then scales that rough run to the build in use).
 
 Absolute seconds depend on the machine (config.json records the CPU) and on other work beside a
-run; ratios within one machine type are the figures to quote.
+run; ratios within one machine type are the figures to quote. `--machine LEVEL` keeps only the
+iterations made on a machine whose torch CPU level (config.json `code.machine.torch_cpu`, e.g. AVX2,
+AVX512) is LEVEL: a resumed run's iterations after each resume belong to the machine that resume
+recorded (`resumed`), so one run made on two machine types splits between them. The table after
+the measurements gives each (terrain, variant) with iterations on more than one known level per
+level (a run recorded before config.json had the level has none).
 """
 from __future__ import annotations
 
@@ -32,15 +37,39 @@ from ecim_ref.files import read_csv as _rows  # noqa: E402
 
 
 
-def measured(evidence: Path, *also: Path) -> dict:
+def machine_of(run: Path):
+    """iteration -> the torch CPU level of the process that made it, from RUN/config.json: its
+    `code.machine` up to the first resume, then each `resumed` entry's from the iteration after the
+    one it resumed at; None where config.json or the level is missing."""
+    try:
+        cfg = json.loads((run / "config.json").read_text())
+    except (OSError, ValueError):
+        return lambda i: None
+    level = lambda code: ((code or {}).get("machine") or {}).get("torch_cpu")  # noqa: E731
+    starts = [(0, level(cfg.get("code")))] + [(int(r["iteration"]), level(r)) for r in cfg.get("resumed", [])]
+
+    def of(i: int):
+        return [lv for s, lv in starts if s < i][-1]
+    return of
+
+
+def measured(evidence: Path, *also: Path, machine: str | None = None, by_machine: bool = False) -> dict:
     """(terrain, variant) -> dict(runs, iterations, collect_s, learn_s, iteration_s, eval_s) medians,
-    over the runs of `evidence` and of each `also` root."""
+    over the runs of `evidence` and of each `also` root; `machine`: only the iterations made on that
+    torch CPU level (machine_of); `by_machine`: keys (terrain, variant, level) instead."""
     pooled: dict = {}
     for t in sorted(t for root in (evidence, *also) for t in (root / "runs").glob("*/*/seed*/timing.csv")):
         variant, terrain = t.parts[-4], t.parts[-3]
-        p = pooled.setdefault((terrain, variant), dict(runs=0, c=[], lr=[], e=[]))
-        p["runs"] += 1
+        of, counted = machine_of(t.parent), set()
         for r in _rows(t):
+            lv = of(int(r["iteration"]))
+            if machine is not None and lv != machine:
+                continue
+            key = (terrain, variant, lv) if by_machine else (terrain, variant)
+            p = pooled.setdefault(key, dict(runs=0, c=[], lr=[], e=[]))
+            if key not in counted:
+                counted.add(key)
+                p["runs"] += 1
             p["c"].append(float(r["collect_s"]))
             p["lr"].append(float(r["learn_s"]))
             if r.get("eval_s"):
@@ -124,6 +153,8 @@ def main(argv=None) -> int:
     p.add_argument("--json", type=Path, default=None, help="also write the figures as JSON")
     p.add_argument("--terrain-factor", action="append", default=[], metavar="T=F",
                    help="a terrain's iteration cost relative to rough (bench train), for terrains with no run")
+    p.add_argument("--machine", default=None, metavar="LEVEL",
+                   help="only the iterations made on this torch CPU level (config.json), e.g. AVX2, AVX512")
     a = p.parse_args(argv)
     try:
         factors = {k: float(v) for k, _, v in (s.partition("=") for s in a.terrain_factor)}
@@ -134,14 +165,26 @@ def main(argv=None) -> int:
     for root in a.also:
         if not (root / "runs").is_dir():
             p.error(f"--also: no runs/ folder under {root}")
-    m = measured(a.evidence, *a.also)
-    own = set(measured(a.evidence))
+    m = measured(a.evidence, *a.also, machine=a.machine)
+    if not m:
+        p.error(f"--machine: no iteration made on {a.machine}")
+    own = set(measured(a.evidence, machine=a.machine))
     rows = ratios(m)
     print("| terrain | variant | runs | iterations | collection s | learning s | iteration s | x PPO | learner x PPO |")
     print("|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         print(f"| {r['terrain']} | {r['variant']} | {r['runs']} | {r['iterations']} | {r['collect_s']:.2f} | "
               f"{r['learn_s']:.2f} | {r['iteration_s']:.2f} | {_f(r['iteration_ratio'])} | {_f(r['learn_ratio'])} |")
+    split = measured(a.evidence, *a.also, machine=a.machine, by_machine=True)
+    known = [k for k in split if k[2] is not None]  # a run recorded before torch_cpu was: no level
+    mixed = sorted(k for k in known if sum(j[:2] == k[:2] for j in known) > 1)
+    if mixed:
+        print("\n| terrain | variant | torch CPU level | runs | iterations | collection s | learning s | iteration s |")
+        print("|---|---|---|---|---|---|---|---|")
+        for k in mixed:
+            f = split[k]
+            print(f"| {k[0]} | {k[1]} | {k[2] or '—'} | {f['runs']} | {f['iterations']} | {f['collect_s']:.2f} | "
+                  f"{f['learn_s']:.2f} | {f['iteration_s']:.2f} |")
     try:
         left = estimate(m, factors, own)
     except ValueError as e:

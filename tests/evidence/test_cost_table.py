@@ -72,3 +72,21 @@ def test_a_factor_scales_a_rough_run_measured_apart_but_not_one_of_the_evidence(
     assert apart["ppo/rough/seed1"]["basis"] == "PPO on rough, collection x 0.50"
     mine = {r["run"]: r for r in ct.estimate(m, factors)}  # rough measured in the evidence itself
     assert mine["ppo/rough/seed1"]["iteration_s"] == pytest.approx(5.0) and mine["ppo/rough/seed1"]["basis"] == "measured"
+
+
+def test_a_resumed_runs_iterations_belong_to_the_machine_each_process_ran_on(tmp_path):
+    import json
+    ct = _load()
+    run = tmp_path / "runs/ppo/stairs_up/seed1"
+    _timing(run, [1, 2, 9, 8], [1, 1, 3, 3])
+    mach = lambda level: dict(cpu="AMD EPYC", torch_cpu=level)  # noqa: E731
+    (run / "config.json").write_text(json.dumps(dict(code=dict(commit="a", machine=mach("AVX512")),
+                                                     resumed=[dict(iteration=2, commit="b", machine=mach("AVX2"))])))
+    assert [ct.machine_of(run)(i) for i in (1, 2, 3, 4)] == ["AVX512", "AVX512", "AVX2", "AVX2"]
+    fast, slow = ct.measured(tmp_path, machine="AVX512"), ct.measured(tmp_path, machine="AVX2")
+    assert fast[("stairs_up", "ppo")]["iterations"] == 2 and fast[("stairs_up", "ppo")]["collect_s"] == 1.5
+    assert slow[("stairs_up", "ppo")]["learn_s"] == 3 and slow[("stairs_up", "ppo")]["runs"] == 1
+    split = ct.measured(tmp_path, by_machine=True)
+    assert set(split) == {("stairs_up", "ppo", "AVX512"), ("stairs_up", "ppo", "AVX2")}
+    assert ct.measured(tmp_path)[("stairs_up", "ppo")]["iterations"] == 4  # no filter: every iteration
+    assert ct.machine_of(tmp_path / "none")(1) is None  # no config.json: no level
