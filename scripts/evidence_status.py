@@ -8,7 +8,8 @@ there to resume from); wall time (the sum of timing.csv's collect, learn and eva
 run setup and checkpoint writes not counted; other work beside a run makes it longer); the commit
 it started at (config.json `code`, with `+` if it was resumed at another, `dirty` if the package
 differed from it); the machine (config.json `code.machine`: MuJoCo's version, whose height-field
-contact differs between 4.1.0 and 4.2.0, and torch's CPU level where recorded); the last
+contact differs between 4.1.0 and 4.2.0, and torch's CPU level where recorded; a resume on another
+machine adds it with the first iteration it made, from config.json `resumed`); the last
 evaluation's reward, distance and falls (eval.csv).
 """
 import json
@@ -23,6 +24,11 @@ def rows(path: Path) -> list[dict]:
     if not path.is_file():
         return []
     return read_csv(path)
+
+
+def _built(m: dict | None) -> str:
+    m = m or {}
+    return f"MuJoCo {m.get('mujoco', '?')}" + (f", {m['torch_cpu']}" if m.get("torch_cpu") else "")
 
 
 def status(run: Path) -> str:
@@ -40,8 +46,11 @@ def status(run: Path) -> str:
     commit = (code.get("commit") or "?")[:7] + (" dirty" if code.get("dirty") else "")
     if any((r.get("commit") or "")[:7] != commit[:7] for r in cfg.get("resumed") or []):
         commit += " +"
-    m = code.get("machine") or {}
-    built = f"MuJoCo {m.get('mujoco', '?')}" + (f", {m['torch_cpu']}" if m.get("torch_cpu") else "")
+    built = last = _built(code.get("machine"))
+    for r in cfg.get("resumed") or []:  # a resume on another machine type or build: from which iteration
+        if r.get("machine") and _built(r["machine"]) != last:
+            last = _built(r["machine"])
+            built += f"; from iteration {int(r['iteration']) + 1}: {last}"
     ev = rows(run / "eval.csv")
     last = (f"{float(ev[-1]['reward']):.2f}, {float(ev[-1]['distance']):.2f} m, {int(float(ev[-1]['falls']))}"
             if ev else "—")
