@@ -17,12 +17,12 @@ with another MuJoCo build) to the measurements; only `evidence`'s runs count as 
 measurement of it (the factor then scales that rough run to the build in use).
 
 Absolute seconds depend on the machine (config.json records the CPU) and on other work beside a
-run; ratios within one machine type are the figures to quote. `--machine LEVEL` keeps only the
-iterations made on a machine whose torch CPU level (config.json `code.machine.torch_cpu`, e.g. AVX2,
-AVX512) is LEVEL: a resumed run's iterations after each resume belong to the machine that resume
-recorded (`resumed`), so one run made on two machine types splits between them. The table after
-the measurements gives each (terrain, variant) with iterations on more than one known level per
-level (a run recorded before config.json had the level has none).
+run; ratios within one machine type are the figures to quote. `--machine LEVEL` leaves out the
+iterations made on a machine whose torch CPU level (config.json `code.machine.torch_cpu`, e.g.
+AVX2, AVX512) is another; a run recorded before config.json had the level is kept. A resumed run's
+iterations after each resume belong to the machine that resume recorded (`resumed`), so one run
+made on two machine types splits between them. The table after the measurements gives each
+(terrain, variant) with iterations on more than one recorded level, per level.
 """
 from __future__ import annotations
 
@@ -56,14 +56,14 @@ def machine_of(run: Path):
 def measured(evidence: Path, *also: Path, machine: str | None = None, by_machine: bool = False) -> dict:
     """(terrain, variant) -> dict(runs, iterations, collect_s, learn_s, iteration_s, eval_s) medians,
     over the runs of `evidence` and of each `also` root; `machine`: only the iterations made on that
-    torch CPU level (machine_of); `by_machine`: keys (terrain, variant, level) instead."""
+    torch CPU level or an unrecorded one (machine_of); `by_machine`: keys (terrain, variant, level)."""
     pooled: dict = {}
     for t in sorted(t for root in (evidence, *also) for t in (root / "runs").glob("*/*/seed*/timing.csv")):
         variant, terrain = t.parts[-4], t.parts[-3]
         of, counted = machine_of(t.parent), set()
         for r in _rows(t):
             lv = of(int(r["iteration"]))
-            if machine is not None and lv != machine:
+            if machine is not None and lv is not None and lv != machine:  # unrecorded: kept
                 continue
             key = (terrain, variant, lv) if by_machine else (terrain, variant)
             p = pooled.setdefault(key, dict(runs=0, c=[], lr=[], e=[]))
@@ -154,7 +154,7 @@ def main(argv=None) -> int:
     p.add_argument("--terrain-factor", action="append", default=[], metavar="T=F",
                    help="a terrain's iteration cost relative to rough (bench train), for terrains with no run")
     p.add_argument("--machine", default=None, metavar="LEVEL",
-                   help="only the iterations made on this torch CPU level (config.json), e.g. AVX2, AVX512")
+                   help="leave out the iterations recorded on another torch CPU level (config.json), e.g. AVX2")
     a = p.parse_args(argv)
     try:
         factors = {k: float(v) for k, _, v in (s.partition("=") for s in a.terrain_factor)}
@@ -166,8 +166,9 @@ def main(argv=None) -> int:
         if not (root / "runs").is_dir():
             p.error(f"--also: no runs/ folder under {root}")
     m = measured(a.evidence, *a.also, machine=a.machine)
-    if not m:
-        p.error(f"--machine: no iteration made on {a.machine}")
+    split = measured(a.evidence, *a.also, machine=a.machine, by_machine=True)
+    if a.machine is not None and not any(k[2] == a.machine for k in split):
+        p.error(f"--machine: no iteration recorded on {a.machine}")
     own = set(measured(a.evidence, machine=a.machine))
     rows = ratios(m)
     print("| terrain | variant | runs | iterations | collection s | learning s | iteration s | x PPO | learner x PPO |")
@@ -175,7 +176,6 @@ def main(argv=None) -> int:
     for r in rows:
         print(f"| {r['terrain']} | {r['variant']} | {r['runs']} | {r['iterations']} | {r['collect_s']:.2f} | "
               f"{r['learn_s']:.2f} | {r['iteration_s']:.2f} | {_f(r['iteration_ratio'])} | {_f(r['learn_ratio'])} |")
-    split = measured(a.evidence, *a.also, machine=a.machine, by_machine=True)
     known = [k for k in split if k[2] is not None]  # a run recorded before torch_cpu was: no level
     mixed = sorted(k for k in known if sum(j[:2] == k[:2] for j in known) > 1)
     if mixed:

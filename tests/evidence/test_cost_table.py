@@ -90,3 +90,5 @@ def test_a_resumed_runs_iterations_belong_to_the_machine_each_process_ran_on(tmp
     assert set(split) == {("stairs_up", "ppo", "AVX512"), ("stairs_up", "ppo", "AVX2")}
     assert ct.measured(tmp_path)[("stairs_up", "ppo")]["iterations"] == 4  # no filter: every iteration
     assert ct.machine_of(tmp_path / "none")(1) is None  # no config.json: no level
+    _timing(tmp_path / "runs/ppo/stairs_up/seed2", [5], [5])  # unrecorded: kept by either filter
+    assert ct.measured(tmp_path, machine="AVX2")[("stairs_up", "ppo")]["iterations"] == 3
