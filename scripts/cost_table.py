@@ -183,7 +183,7 @@ def main(argv=None) -> int:
         print("|---|---|---|---|---|---|---|---|")
         for k in mixed:
             f = split[k]
-            print(f"| {k[0]} | {k[1]} | {k[2] or '—'} | {f['runs']} | {f['iterations']} | {f['collect_s']:.2f} | "
+            print(f"| {k[0]} | {k[1]} | {k[2]} | {f['runs']} | {f['iterations']} | {f['collect_s']:.2f} | "
                   f"{f['learn_s']:.2f} | {f['iteration_s']:.2f} |")
     try:
         left = estimate(m, factors, own)

@@ -46,11 +46,11 @@ def status(run: Path) -> str:
     commit = (code.get("commit") or "?")[:7] + (" dirty" if code.get("dirty") else "")
     if any((r.get("commit") or "")[:7] != commit[:7] for r in cfg.get("resumed") or []):
         commit += " +"
-    built = last = _built(code.get("machine"))
+    built = now = _built(code.get("machine"))
     for r in cfg.get("resumed") or []:  # a resume on another machine type or build: from which iteration
-        if r.get("machine") and _built(r["machine"]) != last:
-            last = _built(r["machine"])
-            built += f"; from iteration {int(r['iteration']) + 1}: {last}"
+        if r.get("machine") and _built(r["machine"]) != now:
+            now = _built(r["machine"])
+            built += f"; from iteration {int(r['iteration']) + 1}: {now}"
     ev = rows(run / "eval.csv")
     last = (f"{float(ev[-1]['reward']):.2f}, {float(ev[-1]['distance']):.2f} m, {int(float(ev[-1]['falls']))}"
             if ev else "—")
