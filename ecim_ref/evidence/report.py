@@ -211,7 +211,11 @@ def served_sections(s: dict) -> tuple[list[str], dict, str]:
         names = [r["run"] for r in n["not yet run"] if r["optional"] == opt]
         if names:
             L.append(f"{what}: {', '.join(names)}.")
-    text = (f"Each committed final policy (`policy.pt`) evaluated anew with evaluation seed {s['eval_seed']} (the "
+    k = s.get("fresh_seeds")
+    which = ("Each committed final policy (`policy.pt`)" if k is None else
+             f"The committed final policies (`policy.pt`) of seeds 1..{k}, {len(fresh)} of {s.get('policies', '?')} "
+             f"(a sample that keeps `--quick` short; `--fresh-seeds N` takes seeds 1..N),")
+    text = (f"{which} evaluated anew with evaluation seed {s['eval_seed']} (the "
             f"periodic evaluations of `eval.csv` used {fresh[0]['committed_eval_seed'] if fresh else 'another'}), "
             "in the same clean conditions (deterministic mean action, the fixed commands, no curriculum, noise, "
             "pushes or randomisation) and with the run's own episodes and seconds; cells `fresh (committed final "

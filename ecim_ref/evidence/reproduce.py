@@ -180,7 +180,7 @@ def add_arguments(p) -> None:
     p.set_defaults(budget="standard")
     p.add_argument("--quick", action="store_true",
                    help="train nothing: serve the plan's committed runs (default: the evidence set in evidence/): "
-                        "the report, a fresh evaluation of every final policy and a provenance re-run of the first "
+                        "the report, a fresh evaluation of the final policies of seed 1 and a provenance re-run of the first "
                         "iterations of one run per variant")
     p.add_argument("--seeds", type=int, default=None, help=f"run seeds 1..N (default: {PLANS['standard'].seeds}; "
                    f"{PLANS['tiny'].seeds} with --tiny, {PLANS['smoke'].seeds} with --smoke)")
@@ -202,6 +202,9 @@ def add_arguments(p) -> None:
                    help="with --quick: iterations the provenance check re-runs (default: 10; 0: no check)")
     p.add_argument("--eval-seed", type=int, default=None,
                    help="with --quick: seed of the fresh evaluations (default: 31415926)")
+    p.add_argument("--fresh-seeds", type=int, default=None, metavar="N",
+                   help="with --quick: evaluate anew the final policies of seeds 1..N of every variant and terrain "
+                        "(default: 1, a sample; 0: none)")
     p.add_argument("--no-calibrate", action="store_true", help="skip the wall-time estimate")
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--nthread", type=int, default=None, help="physics threads (default: 1 for smoke, else 2)")
@@ -221,7 +224,7 @@ class _HelpConfig(argparse.Action):
         parser.exit()
 
 
-QUICK_ONLY = ("evidence", "check_iterations", "eval_seed")
+QUICK_ONLY = ("evidence", "check_iterations", "eval_seed", "fresh_seeds")
 """Options that only --quick takes."""
 
 
@@ -248,7 +251,8 @@ def run(args) -> int:
                          args.nthread, args.torch_threads, args.set, args.engine)
         S.serve(plan, args.out, S.CHECK_ITERATIONS if args.check_iterations is None else args.check_iterations,
                 S.FRESH_EVAL_SEED if args.eval_seed is None else args.eval_seed,
-                optional=plan_of(args.budget).optional)
+                optional=plan_of(args.budget).optional,
+                fresh_seeds=S.FRESH_SEEDS if args.fresh_seeds is None else args.fresh_seeds)
         return 0
     given = [f"--{k.replace('_', '-')}" for k in QUICK_ONLY if getattr(args, k, None) is not None]
     if given:

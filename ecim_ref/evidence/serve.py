@@ -12,7 +12,10 @@ What it does, and the choices
 1. The report from the committed logs: `report.build_report` of
    EVIDENCE/runs (default: the repository's evidence/), written to OUT/report
    (default OUT: results/quick), never into the evidence folder.
-2. A fresh evaluation of every committed final policy (policy.pt), with a new
+2. A fresh evaluation of the committed final policies (policy.pt) of seeds
+   1..FRESH_SEEDS (default 1: the first seed of every variant and terrain, a
+   sample that keeps --quick within minutes on the whole set; --fresh-seeds N
+   takes more, 0 none), with a new
    evaluation seed (FRESH_EVAL_SEED; the periodic evaluations use
    `evaluate.EVAL_SEED`) in the same clean conditions (`evaluate.evaluate_policy`:
    deterministic mean action, the fixed commands, no curriculum, noise,
@@ -64,6 +67,9 @@ FRESH_KEYS = ("reward", "distance", "vel_error", "falls", "pitch_rms", "acc_rms_
 """eval.csv columns of the fresh-evaluation table (the labels and units are report.py's)."""
 CHECK_ITERATIONS = 10
 """Iterations re-run by the provenance check."""
+FRESH_SEEDS = 1
+"""Seeds 1..FRESH_SEEDS of every variant and terrain get a fresh evaluation (a sample: one evaluation
+costs as much as about one training iteration's collection, and the set holds dozens of runs)."""
 
 
 def _rel(a: str, b: str) -> float:
@@ -206,6 +212,15 @@ def fresh_evaluation(run_dir: Path, eval_seed: int = FRESH_EVAL_SEED) -> tuple[d
     return row, secs
 
 
+def fresh_runs(plan, seeds: int = FRESH_SEEDS) -> list:
+    """The runs of `plan` (plan order) whose final policy gets a fresh evaluation: those with a
+    committed policy.pt and a seed of at most `seeds` (0: none)."""
+    from ..run_folder import POLICY
+    if seeds < 0:
+        raise ValueError(f"--fresh-seeds must be >= 0, got {seeds}")
+    return [r for r in plan if r.cfg.seed <= seeds and (r.out / POLICY).is_file()]
+
+
 def gait_rows(plan, echo=print) -> tuple[list[dict], dict]:
     """The gait of every committed final policy (gait.measure_policy: one robot at 1 m/s, 6 s at every
     physics step on its terrain's easiest row) as gait.summary rows, and the contact diagram (2 s) of each
@@ -241,10 +256,11 @@ def _status_rows(plan, optional=()) -> list[dict]:
 
 
 def serve(plan, out=None, check_iterations: int = CHECK_ITERATIONS, eval_seed: int = FRESH_EVAL_SEED,
-          echo=print, optional=()) -> Path:
-    """`reproduce.sh --quick`: report, fresh evaluations and provenance check of the runs of `plan`
-    (plan.make_plan, reading the evidence folder); returns report.md's path. `optional`: the
-    plan's optional (variant, terrain) pairs (plan.Plan.optional), marked so in the status table."""
+          echo=print, optional=(), fresh_seeds: int = FRESH_SEEDS) -> Path:
+    """`reproduce.sh --quick`: report, fresh evaluations (of seeds 1..fresh_seeds, `fresh_runs`) and
+    provenance check of the runs of `plan` (plan.make_plan, reading the evidence folder); returns
+    report.md's path. `optional`: the plan's optional (variant, terrain) pairs (plan.Plan.optional),
+    marked so in the status table. Each part's wall time is echoed."""
     from ..evaluate import EVAL_SEED
     from .report import build_report, provenance_line
     from .report_runs import load_runs
@@ -258,30 +274,38 @@ def serve(plan, out=None, check_iterations: int = CHECK_ITERATIONS, eval_seed: i
         raise ValueError(f"--check-iterations must be >= 0, got {check_iterations}")
     if eval_seed == EVAL_SEED:
         raise ValueError(f"--eval-seed {eval_seed} is the periodic evaluations' seed; give another")
+    sample = fresh_runs(plan, fresh_seeds)
     status = _status_rows(plan, optional)
     load_runs(evidence)  # a folder the report cannot read fails here, before any evaluation
     n = {s: sum(r["status"] == s for r in status) for s in ("finished", "partial", "not yet run")}
     echo(f"serving {evidence}: {len(plan)} runs planned: {n['finished']} finished, {n['partial']} partial, "
          f"{n['not yet run']} not yet run")
-    fresh = []
-    for r in plan:
-        if (r.out / POLICY).is_file():
-            row, secs = fresh_evaluation(r.out, eval_seed)
-            fresh.append(row)
-            echo(f"fresh evaluation (seed {eval_seed}) {row['run']}: reward {row['reward']:.3f} (committed "
-                 f"{row['reward_committed']:.3f}), distance {row['distance']:.2f} m ({row['distance_committed']:.2f}), "
-                 f"falls {row['falls']:g} ({row['falls_committed']:g}), {secs:.1f} s")
+    policies = sum((r.out / POLICY).is_file() for r in plan)
+    fresh, t = [], time.perf_counter()
+    for r in sample:
+        row, secs = fresh_evaluation(r.out, eval_seed)
+        fresh.append(row)
+        echo(f"fresh evaluation (seed {eval_seed}) {row['run']}: reward {row['reward']:.3f} (committed "
+             f"{row['reward_committed']:.3f}), distance {row['distance']:.2f} m ({row['distance_committed']:.2f}), "
+             f"falls {row['falls']:g} ({row['falls_committed']:g}), {secs:.1f} s")
+    echo(f"fresh evaluations: {len(fresh)} of {policies} final policies (seeds 1..{fresh_seeds}), "
+         f"{time.perf_counter() - t:.0f} s")
+    t = time.perf_counter()
     gaits, diagrams = gait_rows(plan, echo)
-    checks = []
+    echo(f"gaits: {len(gaits)} final policies, {time.perf_counter() - t:.0f} s")
+    checks, t = [], time.perf_counter()
     if check_iterations:
         for r in check_runs(plan, machine()):
             c, secs = provenance(r.out, check_iterations)
             checks.append(c)
             echo(f"provenance {provenance_line(c)} ({secs:.0f} s)")
+    echo(f"provenance check: {len(checks)} runs, {time.perf_counter() - t:.0f} s")
     served = dict(status=status, fresh=fresh, provenance=checks, eval_seed=eval_seed, evidence=_shown(evidence),
-                  check_iterations=check_iterations, gait=gaits, diagrams=diagrams)
+                  check_iterations=check_iterations, gait=gaits, diagrams=diagrams, fresh_seeds=fresh_seeds,
+                  policies=policies)
+    t = time.perf_counter()
     md = build_report(evidence, out / "report", served=served, finished_only=True)
-    echo(f"report: {md}")
+    echo(f"report: {md} ({time.perf_counter() - t:.0f} s)")
     echo(f"served in {time.perf_counter() - t_start:.0f} s")
     return md
 

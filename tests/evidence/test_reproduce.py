@@ -235,6 +235,7 @@ def test_quick_serves_the_evidence_report_fresh_evaluation_and_provenance(fake_e
     rows = (out / "report" / "tables" / "fresh_evaluation.csv").read_text().splitlines()
     assert len(rows) == 3 and rows[1].startswith("ppo/flat/seed1,ppo,flat,1,3,31415926,20261214,2,0.4,")
     assert "| ppo/flat/seed1 | 3 | 2 x 0.4 s |" in text
+    assert "fresh evaluations: 2 of 2 final policies (seeds 1..1)" in r.stdout and "of seeds 1..1, 2 of 2" in text
     assert "* ppo/flat/seed1, first 3 iterations re-run: identical" in text
     assert "* ecim/flat/seed1, first 3 iterations re-run: identical" in text
     assert (out / "report" / "tables" / "provenance.csv").read_text().count(",True,0.0,") == 2
@@ -260,6 +261,20 @@ def test_a_tampered_committed_metrics_csv_makes_the_provenance_check_report_a_di
     assert c["rel_diff"] == pytest.approx(1e-3 / (1 + 1e-3), rel=1e-6)
     assert provenance_line(c).startswith("ppo/flat/seed1, first 3 iterations re-run: largest relative difference "
                                          "0.000999 in column value_loss at iteration 2 (fresh ")
+
+
+def test_quick_evaluates_anew_the_policies_of_the_first_seeds_only(tmp_path):
+    from ecim_ref.evidence.serve import FRESH_SEEDS, fresh_runs
+    plan = make_plan("standard", terrains="flat", variants="ppo,ecim", seeds=3, out=tmp_path)
+    for r in plan:
+        if r.name != "ecim/flat/seed1":  # a run without its policy yet
+            r.out.mkdir(parents=True)
+            (r.out / "policy.pt").write_bytes(b"")
+    assert FRESH_SEEDS == 1 and [r.name for r in fresh_runs(plan)] == ["ppo/flat/seed1"]
+    assert [r.name for r in fresh_runs(plan, 2)] == ["ppo/flat/seed1", "ppo/flat/seed2", "ecim/flat/seed2"]
+    assert len(fresh_runs(plan, 3)) == 5 and fresh_runs(plan, 0) == []
+    with pytest.raises(ValueError, match="--fresh-seeds must be >= 0, got -1"):
+        fresh_runs(plan, -1)
 
 
 def test_compare_rows_finds_the_largest_relative_difference():
@@ -315,6 +330,9 @@ def test_bad_input_to_quick_and_standard_is_one_line_and_writes_nothing(tmp_path
                       (["--tiny", "--smoke"], "error: argument --smoke: not allowed with argument --tiny"),
                       (["--quick", "--seeds", "x"], "error: argument --seeds: invalid int value: 'x'"),
                       (["--smoke", "--eval-seed", "3"], "error: --eval-seed: only with --quick"),
+                      (["--smoke", "--fresh-seeds", "2"], "error: --fresh-seeds: only with --quick"),
+                      (["--quick", "--smoke", "--evidence", fake_evidence, "--fresh-seeds", "-1"],
+                       "error: --fresh-seeds must be >= 0, got -1"),
                       (["--quick", "--smoke", "--evidence", fake_evidence, "--eval-seed", "20261214"],
                        "error: --eval-seed 20261214 is the periodic evaluations' seed"),
                       (["--quick", "--smoke", "--evidence", foreign], "error: " + str(run)
