@@ -35,14 +35,20 @@ What the paper leaves open and what we chose
       outward from the platform edge; the outermost tread is at height 0 and at
       least one tread wide; the platform is a pit (up) or a summit (down).
       Rudin et al. count the steps inward from the tile edge instead.
-    * stepping_stones: square stones 1.5 (1.05 - d) m on a lattice with gaps of
-      0.05 m at d = 0 and 0.1 m otherwise (Rudin et al.'s code; "0.05 + 0.05 d"
-      would be a smooth variant). Stone tops at 0, holes 1 m deep (Rudin et al.:
-      10 m); each tile gets a random lattice offset.
+    * stepping_stones: square stones 1.5 (1.05 - d) m with gaps of 0.05 m at
+      d = 0 and 0.1 m otherwise (Rudin et al.'s code; "0.05 + 0.05 d" would be
+      a smooth variant), laid as their code lays them: bands of stones along y,
+      each band shifted along x by its own random offset. Stone tops at 0,
+      holes 1 m deep (Rudin et al.: 10 m).
     * Lengths are snapped to whole samples (nearest, halves up, at least one):
-      with h = 0.1 a tread is 0.3 m and every gap 0.1 m. A run of n equal
-      samples is n h wide at half height of its flanks, because MuJoCo's
-      surface is linear over each 0.1 m cell. Use a finer h for exact values.
+      with h = 0.1 a tread is 0.3 m. The stones' size and gap are truncated
+      instead, as Rudin et al.'s code does (int(length / h)): with h = 0.1 the
+      d = 0 gap of 0.05 m is 0 samples, so their bottom row, and ours, is flat
+      ground, and every other gap is one sample. A run of n equal samples is
+      n h wide at half height of its flanks, because MuJoCo's surface is linear
+      over each cell (a one-sample hole is a V 2 h wide at the top; Isaac Gym's
+      slope correction leaves the same V, since a single low vertex is pulled
+      both ways). Use a finer h for exact values.
     * ``height_at`` evaluates MuJoCo's own piecewise-linear surface: each cell
       is split along the diagonal from (i, j) to (i+1, j+1), which is what both
       mj_ray and hfield collision use (checked in tests). So it matches the
@@ -92,6 +98,11 @@ def _px(length: float, hs: float) -> int:
     return max(1, int(np.floor(length / hs + 0.5 + 1e-9)))
 
 
+def _px_floor(length: float, hs: float) -> int:
+    """A length in whole samples, truncated as Rudin et al.'s generator does (int(length / h)); may be 0."""
+    return int(np.floor(length / hs + 1e-9))
+
+
 def _noise(n: int, hs: float, rng: np.random.Generator) -> np.ndarray:
     """[n, n] noise in [-A, A]: lattice values every ROUGH_CELL, bilinear in between."""
     q = _px(ROUGH_CELL, hs)
@@ -126,11 +137,21 @@ def _tile(name: str, d: float, n: int, hs: float, rng: np.random.Generator) -> n
         step = np.clip(-(-(ring - half) // tread), 0, steps)   # ceil: 0 on the platform
         sign = -1.0 if name == "stairs_up" else 1.0
         return sign * riser(d) * (steps - step)
-    size, gap = _px(stone_size(d), hs), _px(stone_gap(d), hs)
-    ox, oy = rng.integers(0, size + gap, size=2)
-    on_x = (k - ox) % (size + gap) < size
-    on_y = (k - oy) % (size + gap) < size
-    h = np.where(on_x[:, None] & on_y[None, :], 0.0, -STONE_DEPTH)
+    return _stones(d, n, hs, rng, ring)
+
+
+def _stones(d: float, n: int, hs: float, rng: np.random.Generator, ring: np.ndarray) -> np.ndarray:
+    """Heights [n, n] of a stepping-stones tile: bands of stones along y, each band shifted along x by
+    its own random offset in [0, size) samples (Rudin et al.'s layout), stone size and gap truncated to
+    whole samples as their code does (so a gap under one sample vanishes: with h = 0.1 the d = 0 row is
+    flat ground), the platform (4 m) at 0."""
+    size, gap = max(1, _px_floor(stone_size(d), hs)), _px_floor(stone_gap(d), hs)
+    period = size + gap
+    k = np.arange(n)
+    on_y = k % period < size                       # bands of stones along y, holes between them
+    offsets = rng.integers(0, size, size=-(-n // period))   # one x offset per band
+    on_x = (k[:, None] - offsets[k // period][None, :]) % period < size   # [x, y]
+    h = np.where(on_x & on_y[None, :], 0.0, -STONE_DEPTH)
     h[ring <= _px(STONES_PLATFORM / 2, hs)] = 0.0
     return h
 

@@ -139,23 +139,42 @@ def test_stairs_geometry(name, sign, hs, tread):
 
 
 def test_stepping_stones_geometry():
+    """Rudin et al.'s layout: bands of stones along y, each band shifted along x by its own offset;
+    stone size and gap truncated to whole samples."""
     hs, d = 0.025, [0.0, 0.5]
     t = make_terrain("stepping_stones", num_rows=2, num_cols=1, border=1.0,
                      horizontal_scale=hs, difficulties=d, seed=1)
-    expected = {0: (63, 2), 1: (33, 4)}           # 1.5(1.05 - d) / hs, gap (0.05 | 0.1) / hs
+    expected = {0: (63, 2), 1: (33, 4)}           # int(1.5(1.05 - d) / hs), int((0.05 | 0.1) / hs)
     n, half = 320, 80                             # 4 m platform on stepping stones
     for r in range(2):
+        size, gap = expected[r]
         b = tile_block(t, r, 0).astype(np.float64)
         assert set(np.unique(b)) == {0.0, -1.0}
-        stone_runs, hole_runs = [], []
-        for block in (b[:n, :n], b[:n, :n].T):        # the tile's own samples
-            for j in np.flatnonzero(np.abs(np.arange(n) - n // 2) > half):   # lines off the platform
-                values, lengths = runs(block[:, j])
-                values, lengths = values[1:-1], lengths[1:-1]          # drop the partial ends
-                stone_runs += list(lengths[values == 0])
-                hole_runs += list(lengths[values < 0])
-        assert len(stone_runs) > 10 and set(stone_runs) == {expected[r][0]}
-        assert set(hole_runs) == {expected[r][1]}
+        off = np.flatnonzero(np.abs(np.arange(n) - n // 2) > half)   # lines off the platform
+        x_stones, x_holes, y_stones, y_holes, phases = [], [], [], [], set()
+        for j in off:                                                # along x, one line per y
+            values, lengths = runs(b[:n, j])
+            if len(values) > 2:                                      # a line inside a band of stones
+                x_stones += list(lengths[1:-1][values[1:-1] == 0])
+                x_holes += list(lengths[1:-1][values[1:-1] < 0])
+                phases.add(int(np.flatnonzero(b[:n, j] < 0)[0]) % (size + gap))
+        for i in off:                                                # along y, one line per x
+            values, lengths = runs(b[i, :n])
+            y_stones += list(lengths[1:-1][values[1:-1] == 0])
+            y_holes += list(lengths[1:-1][values[1:-1] < 0])
+        assert len(x_stones) > 10 and set(x_stones) == {size} and set(x_holes) == {gap}
+        assert set(y_stones) == {size}                               # the bands
+        assert all((h - gap) % (size + gap) == 0 for h in y_holes) and gap in y_holes  # a band's hole, or several
+        assert len(phases) > 1                                       # the bands are shifted, not a lattice
+
+
+def test_stepping_stones_bottom_row_is_flat_at_the_default_scale():
+    """int(0.05 m / 0.1 m) = 0: Rudin et al.'s d = 0 row has no gaps, and the rows above one-sample gaps."""
+    t = make_terrain("stepping_stones", num_rows=10, num_cols=2, seed=3)
+    assert t.horizontal_scale == 0.1
+    assert np.all(tile_block(t, 0, 0)[:80] == 0) and np.all(tile_block(t, 0, 1)[:80] == 0)  # its own samples
+    b = tile_block(t, 1, 0).astype(np.float64)
+    assert (b < 0).any() and set(runs(b[:80, 2])[1][runs(b[:80, 2])[0] < 0]) == {1}
 
 
 def test_pure_and_deterministic():
