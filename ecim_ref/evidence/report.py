@@ -225,7 +225,8 @@ def served_sections(s: dict) -> tuple[list[str], dict, str]:
     table = _md_table(["Run", "Iteration", "Episodes"] + [label for _, label, _ in FRESH_COLUMNS],
                       [[r["run"], str(r["iteration"]), f"{r['episodes']} x {r['seconds']:g} s"]
                        + [f"{fmt(r[k], f)} ({fmt(r[k + '_committed'], f)})" for k, _, f in FRESH_COLUMNS]
-                       for r in fresh]) if fresh else ["No committed policy.pt yet."]
+                       for r in fresh]) if fresh else [
+        "No final policy evaluated anew" + (" (--fresh-seeds 0)." if k == 0 else ": no committed policy.pt yet.")]
     L += ["", "### Fresh evaluation of the committed final policies", "", text, ""] + table + [
         "", "Also in [fresh_evaluation.md](fresh_evaluation.md) and `tables/fresh_evaluation.csv`.", ""]
     L += ["### Provenance check", "",
@@ -240,7 +241,8 @@ def served_sections(s: dict) -> tuple[list[str], dict, str]:
     if gaits:
         from ..media.gait import summary_table
         L += ["", "### Gait of the committed final policies", "",
-              "Each final policy walks one robot at 1 m/s on its terrain's easiest row in clean conditions, 6 s after "
+              "The final policies of the fresh evaluation's seeds: each walks one robot at 1 m/s on its terrain's "
+              "easiest row in clean conditions, 6 s after "
               "1 s of settling, recorded at every physics step (`ecim_ref.media.gait`; `python -m ecim_ref gait POLICY`); "
               "the largest figure of any joint or foot where a target bounds the worst one, medians of slip pooled "
               "over the four feet's stances.", ""]

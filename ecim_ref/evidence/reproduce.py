@@ -199,12 +199,12 @@ def add_arguments(p) -> None:
                    help="with --quick: the folder holding runs/ (default: evidence/ for the standard plan, else "
                         "results/<budget>)")
     p.add_argument("--check-iterations", type=int, default=None, metavar="K",
-                   help="with --quick: iterations the provenance check re-runs (default: 10; 0: no check)")
+                   help="with --quick: iterations the provenance check re-runs (default: 5; 0: no check)")
     p.add_argument("--eval-seed", type=int, default=None,
                    help="with --quick: seed of the fresh evaluations (default: 31415926)")
     p.add_argument("--fresh-seeds", type=int, default=None, metavar="N",
-                   help="with --quick: evaluate anew the final policies of seeds 1..N of every variant and terrain "
-                        "(default: 1, a sample; 0: none)")
+                   help="with --quick: evaluate anew, and measure the gait of, the final policies of seeds 1..N of "
+                        "every variant and terrain (default: 1, a sample; 0: none)")
     p.add_argument("--no-calibrate", action="store_true", help="skip the wall-time estimate")
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--nthread", type=int, default=None, help="physics threads (default: 1 for smoke, else 2)")

@@ -12,10 +12,11 @@ What it does, and the choices
 1. The report from the committed logs: `report.build_report` of
    EVIDENCE/runs (default: the repository's evidence/), written to OUT/report
    (default OUT: results/quick), never into the evidence folder.
-2. A fresh evaluation of the committed final policies (policy.pt) of seeds
-   1..FRESH_SEEDS (default 1: the first seed of every variant and terrain, a
-   sample that keeps --quick within minutes on the whole set; --fresh-seeds N
-   takes more, 0 none), with a new
+2. A fresh evaluation and the gait (`gait_rows`) of the committed final
+   policies (policy.pt) of seeds 1..FRESH_SEEDS (default 1: the first seed of
+   every variant and terrain, a sample that keeps --quick within 15 minutes
+   on the whole set on the slower machine type; --fresh-seeds N takes more,
+   0 none), with a new
    evaluation seed (FRESH_EVAL_SEED; the periodic evaluations use
    `evaluate.EVAL_SEED`) in the same clean conditions (`evaluate.evaluate_policy`:
    deterministic mean action, the fixed commands, no curriculum, noise,
@@ -25,7 +26,7 @@ What it does, and the choices
    (rough, stepping stones); where the tiles do not depend on it (flat) the
    clean evaluation has nothing random left, so there the fresh numbers repeat
    the committed ones exactly unless the code or the policy file changed.
-3. A provenance check: the first K iterations (K = 10) of one committed run
+3. A provenance check: the first K iterations (K = 5) of one committed run
    per variant (`check_runs`: the plan's first run of that variant with a
    logged row that was made on this machine, i.e. whose config.json records
    this CPU model and these library versions, run_folder.machine(), since only
@@ -65,8 +66,9 @@ FRESH_EVAL_SEED = 31415926
 """Seed of the fresh evaluations (the environment's, i.e. the terrain's); not evaluate.EVAL_SEED."""
 FRESH_KEYS = ("reward", "distance", "vel_error", "falls", "pitch_rms", "acc_rms_si", "torque_rms_si")
 """eval.csv columns of the fresh-evaluation table (the labels and units are report.py's)."""
-CHECK_ITERATIONS = 10
-"""Iterations re-run by the provenance check."""
+CHECK_ITERATIONS = 5
+"""Iterations re-run by the provenance check: every module of every variant runs from the first
+iteration, and on the AVX2 machine type a flat iteration of ECIM takes about 12 s."""
 FRESH_SEEDS = 1
 """Seeds 1..FRESH_SEEDS of every variant and terrain get a fresh evaluation (a sample: one evaluation
 costs as much as about one training iteration's collection, and the set holds dozens of runs)."""
@@ -222,9 +224,9 @@ def fresh_runs(plan, seeds: int = FRESH_SEEDS) -> list:
 
 
 def gait_rows(plan, echo=print) -> tuple[list[dict], dict]:
-    """The gait of every committed final policy (gait.measure_policy: one robot at 1 m/s, 6 s at every
-    physics step on its terrain's easiest row) as gait.summary rows, and the contact diagram (2 s) of each
-    variant's first seed per terrain: {file name: PNG bytes}."""
+    """The gait of the final policy of every run of `plan` that has one (gait.measure_policy: one robot
+    at 1 m/s, 6 s at every physics step on its terrain's easiest row) as gait.summary rows, and the
+    contact diagram (2 s) of each variant's first seed per terrain: {file name: PNG bytes}."""
     from ..media import gait
     from ..run_folder import POLICY
     rows, diagrams = [], {}
@@ -291,7 +293,7 @@ def serve(plan, out=None, check_iterations: int = CHECK_ITERATIONS, eval_seed: i
     echo(f"fresh evaluations: {len(fresh)} of {policies} final policies (seeds 1..{fresh_seeds}), "
          f"{time.perf_counter() - t:.0f} s")
     t = time.perf_counter()
-    gaits, diagrams = gait_rows(plan, echo)
+    gaits, diagrams = gait_rows(sample, echo)
     echo(f"gaits: {len(gaits)} final policies, {time.perf_counter() - t:.0f} s")
     checks, t = [], time.perf_counter()
     if check_iterations:

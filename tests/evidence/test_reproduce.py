@@ -244,6 +244,18 @@ def test_quick_serves_the_evidence_report_fresh_evaluation_and_provenance(fake_e
     assert len(gait) == 3 and all(line.startswith(("run,", "ppo/flat/seed1,", "ecim/flat/seed1,")) for line in gait)
 
 
+def test_quick_with_no_fresh_seeds_evaluates_and_measures_no_policy(fake_evidence, tmp_path):
+    from ecim_ref.evidence.serve import serve
+    plan = make_plan("smoke", terrains="flat", out=fake_evidence)
+    lines = []
+    md = serve(plan, tmp_path / "q", check_iterations=0, fresh_seeds=0, echo=lines.append)
+    text = md.read_text()
+    assert lines[1].startswith("fresh evaluations: 0 of 2 final policies (seeds 1..0), ")
+    assert lines[2].startswith("gaits: 0 final policies, ")
+    assert "No final policy evaluated anew (--fresh-seeds 0)." in text and "### Gait of the committed" not in text
+    assert "No run to check (--check-iterations 0)." in text
+
+
 @pytest.mark.mujoco
 def test_a_tampered_committed_metrics_csv_makes_the_provenance_check_report_a_difference(fake_evidence, tmp_path):
     import shutil
