@@ -230,7 +230,8 @@ def served_sections(s: dict) -> tuple[list[str], dict, str]:
     L += ["", "### Fresh evaluation of the committed final policies", "", text, ""] + table + [
         "", "Also in [fresh_evaluation.md](fresh_evaluation.md) and `tables/fresh_evaluation.csv`.", ""]
     L += ["### Provenance check", "",
-          f"The first iterations (at most {s['check_iterations']}) of one committed run per variant (one made on "
+          f"The first iterations (at most {s['check_iterations']}) of one committed run per variant, and of one "
+          "off flat ground where none of those is (each one made on "
           "this CPU and library builds where there is one, since only there can the bits repeat), re-run from its "
           "`config.json` (the same seed, thread counts and settings) in a temporary folder; its metrics.csv rows "
           "compared with the committed ones cell by cell as written: identical, or the largest relative "

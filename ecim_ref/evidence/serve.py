@@ -27,7 +27,8 @@ What it does, and the choices
    clean evaluation has nothing random left, so there the fresh numbers repeat
    the committed ones exactly unless the code or the policy file changed.
 3. A provenance check: the first K iterations (K = 5) of one committed run
-   per variant (`check_runs`: the plan's first run of that variant with a
+   per variant, and of one run off flat ground where none of those is
+   (`check_runs`: the plan's first run of that variant, or off flat, with a
    logged row that was made on this machine, i.e. whose config.json records
    this CPU model and these library versions, run_folder.machine(), since only
    there can the bits repeat; else the first with a logged row) are
@@ -162,14 +163,20 @@ def _commit_text(code: dict) -> str:
 
 
 def check_runs(plan, here: dict) -> list:
-    """The run of each variant (plan order) that the provenance check re-runs: the first with a
-    logged row whose config.json `code.machine` is `here` (run_folder.machine(); `same_machine`),
-    else the first with a logged row; variants without one are left out."""
+    """The runs the provenance check re-runs: for each variant (plan order) the first with a logged
+    row whose config.json `code.machine` is `here` (run_folder.machine(); `same_machine`), else the
+    first with a logged row (variants without one are left out); and, where none of those is on a
+    height field (the plan's first runs are on flat ground), one more: the first run off flat
+    ground, chosen the same way, so that the terrain's code is checked too."""
+    def pick(runs):
+        same = [r for r in runs if same_machine((_load_json(r.out / "config.json").get("code") or {}).get("machine"), here)]
+        return (same or runs)[:1]
+    done = [r for r in plan if r.done]
     out = []
     for v in dict.fromkeys(r.cfg.variant for r in plan):
-        runs = [r for r in plan if r.cfg.variant == v and r.done]
-        same = [r for r in runs if same_machine((_load_json(r.out / "config.json").get("code") or {}).get("machine"), here)]
-        out += (same or runs)[:1]
+        out += pick([r for r in done if r.cfg.variant == v])
+    if all(r.cfg.terrain == "flat" for r in out):
+        out += pick([r for r in done if r.cfg.terrain != "flat"])
     return out
 
 

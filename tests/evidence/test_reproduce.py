@@ -388,17 +388,25 @@ def test_the_provenance_check_prefers_a_run_made_on_this_machine(tmp_path):
     from ecim_ref.evidence.serve import check_runs
     here = {"cpu": "AMD EPYC", "torch": "2.13.0+cpu"}
 
-    def run(variant, seed, done, machine=None):
-        out = tmp_path / variant / f"seed{seed}"
+    def run(variant, seed, done, machine=None, terrain="flat"):
+        out = tmp_path / variant / terrain / f"seed{seed}"
         out.mkdir(parents=True)
         code = {"commit": "0" * 40, "dirty": False} | ({"machine": machine} if machine else {})
         (out / "config.json").write_text(json.dumps({"code": code}))
-        return SimpleNamespace(cfg=SimpleNamespace(variant=variant), done=done, out=out)
+        return SimpleNamespace(cfg=SimpleNamespace(variant=variant, terrain=terrain), done=done, out=out)
 
     plan = [run("ppo", 1, 500), run("ppo", 2, 50, here), run("ppo", 3, 500, here),
             run("ecim", 1, 0, here), run("ecim", 2, 500, {**here, "torch": "2.2.0"}), run("ecim", 3, 500),
             run("ecim_minus_mcrf", 1, 0)]
-    assert [(r.cfg.variant, r.out.name) for r in check_runs(plan, here)] == [("ppo", "seed2"), ("ecim", "seed2")]
+    name = lambda r: (r.cfg.variant, r.cfg.terrain, r.out.name)  # noqa: E731
+    assert [name(r) for r in check_runs(plan, here)] == [("ppo", "flat", "seed2"), ("ecim", "flat", "seed2")]
+    # the plan's first runs are all on flat ground: one run off it is checked too, this machine's first
+    plan += [run("ppo", 1, 0, here, "stairs_up"), run("ecim", 1, 1000, None, "stairs_up"),
+             run("ppo", 2, 30, here, "stairs_up")]
+    assert [name(r) for r in check_runs(plan, here)][2:] == [("ppo", "stairs_up", "seed2")]
+    assert [name(r) for r in check_runs(plan[:-1], here)][2:] == [("ecim", "stairs_up", "seed1")]
+    off = [run("ppo", 1, 20, here, "rough")]  # a variant's own first run already off flat: nothing added
+    assert [name(r) for r in check_runs(off, here)] == [("ppo", "rough", "seed1")]
 
 
 def test_a_machine_matches_on_the_fields_both_records_hold():
