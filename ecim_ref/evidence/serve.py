@@ -69,10 +69,11 @@ FRESH_KEYS = ("reward", "distance", "vel_error", "falls", "pitch_rms", "acc_rms_
 """eval.csv columns of the fresh-evaluation table (the labels and units are report.py's)."""
 CHECK_ITERATIONS = 5
 """Iterations re-run by the provenance check: every module of every variant runs from the first
-iteration, and on the AVX2 machine type a flat iteration of ECIM takes about 12 s."""
+iteration, and each costs a training iteration (ECIM's first 5 on flat ground: 36 s on the slower,
+AVX2, machine type; evidence/README.md)."""
 FRESH_SEEDS = 1
-"""Seeds 1..FRESH_SEEDS of every variant and terrain get a fresh evaluation (a sample: one evaluation
-costs as much as about one training iteration's collection, and the set holds dozens of runs)."""
+"""Seeds 1..FRESH_SEEDS of every variant and terrain get a fresh evaluation and their gait measured (a
+sample: an evaluation costs about a training iteration's collection, and the set holds dozens of runs)."""
 
 
 def _rel(a: str, b: str) -> float:
