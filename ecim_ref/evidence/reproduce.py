@@ -180,8 +180,8 @@ def add_arguments(p) -> None:
     p.set_defaults(budget="standard")
     p.add_argument("--quick", action="store_true",
                    help="train nothing: serve the plan's committed runs (default: the evidence set in evidence/): "
-                        "the report, a fresh evaluation of the final policies of seed 1 and a provenance re-run of the first "
-                        "iterations of one run per variant")
+                        "the report, a fresh evaluation and the gait of the final policies of seed 1 and a provenance "
+                        "re-run of the first iterations of one run per variant and of one off flat ground")
     p.add_argument("--seeds", type=int, default=None, help=f"run seeds 1..N (default: {PLANS['standard'].seeds}; "
                    f"{PLANS['tiny'].seeds} with --tiny, {PLANS['smoke'].seeds} with --smoke)")
     p.add_argument("--terrains", default=None, help="comma-separated, from the plan's (default: all of them)")
