@@ -252,10 +252,18 @@ def analyse(runs, r_star_fraction: float = R_STAR_FRACTION, final_evals: int = F
 
 
 # ---------------------------------------------------------------- comparisons
+def comparable_seeds(a: Analysis, variants, t: str, seeds) -> list:
+    """The seeds whose runs of every variant on t logged the same number of iterations: a partial run
+    is paired only with a run stopped at the same iteration, never with a finished one."""
+    done = {(p["variant"], p["seed"]): p["iterations_done"] for p in a.per_run if p["terrain"] == t}
+    return [s for s in seeds if len({done.get((v, s)) for v in variants}) == 1]
+
+
 def paired(a: Analysis, variants, t: str, key: str):
-    """([V, n] values, [V] any-censored flags, seeds) of the seeds every variant has on t."""
+    """([V, n] values, [V] any-censored flags, seeds) of the seeds every variant has on t
+    (`comparable_seeds`: runs of equal length)."""
     vals = [a.values(v, t, key) for v in variants]
-    seeds = sorted(set.intersection(*(set(x) for x in vals))) if vals else []
+    seeds = comparable_seeds(a, variants, t, sorted(set.intersection(*(set(x) for x in vals))) if vals else [])
     X = np.array([[x[s][0] for s in seeds] for x in vals], dtype=np.float64).reshape(len(variants), len(seeds))
     C = [any(x[s][1] for s in seeds) for x in vals]
     return X, C, seeds
@@ -263,7 +271,8 @@ def paired(a: Analysis, variants, t: str, key: str):
 
 def sign_tests(a: Analysis, variants=("ecim", "ppo"), terrains=PAPER_TERRAINS) -> list[dict]:
     """Per Table 2 metric, the exact sign test over every seed pair of the two variants on every terrain:
-    how many pairs have variant 0 below variant 1, of how many (ties, and pairs with a censored value, out),
+    how many pairs have variant 0 below variant 1, of how many (ties, pairs with a censored value and
+    pairs of runs of unequal length, out),
     and the two-sided p (`stats.sign_test`)."""
     rows = []
     for key, label, _ in TABLE2_ROWS:
@@ -271,7 +280,7 @@ def sign_tests(a: Analysis, variants=("ecim", "ppo"), terrains=PAPER_TERRAINS) -
         used = []
         for t in terrains:
             vals = [a.values(v, t, key) for v in variants]
-            seeds = sorted(set(vals[0]) & set(vals[1]))
+            seeds = comparable_seeds(a, variants, t, sorted(set(vals[0]) & set(vals[1])))
             pairs = [(vals[0][s][0], vals[1][s][0]) for s in seeds if not (vals[0][s][1] or vals[1][s][1])]
             pairs = [(x, y) for x, y in pairs if x != y]
             below += sum(x < y for x, y in pairs)

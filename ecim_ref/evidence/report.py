@@ -272,7 +272,8 @@ def render_markdown(a: Analysis, figure_names, claim_rows: list[dict], diffs: li
     no_eval = [f"{r.variant}/{r.terrain}/seed{r.seed}" for r in a.runs if not r.evals]
     L += ["## Runs and definitions", "",
           f"* Variants: {', '.join(a.variants)}. Terrains: {', '.join(a.terrains)}. "
-          + (f"Unfinished runs (their logged rows are used): {', '.join(unfinished)}." if unfinished
+          + (f"Unfinished runs (their logged rows are used; paired only with a run of the same length): "
+             f"{', '.join(unfinished)}." if unfinished
              else f"Left out as unfinished (only finished runs are analysed): {', '.join(left_out)}." if left_out
              else "All runs are finished.")
           + (f" Runs without evaluations (metrics missing, Steps-to-R* censored at 0): {', '.join(no_eval)}."

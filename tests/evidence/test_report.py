@@ -18,6 +18,7 @@ window and doubled before it.
 import csv
 import json
 import math
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -27,6 +28,7 @@ import pytest
 
 from ecim_ref.evidence import analysis as A
 from ecim_ref.evidence import report as R
+from ecim_ref.evidence.report_runs import load_runs
 
 ROOT = Path(__file__).resolve().parents[2]
 IT, EVERY = 40, 2
@@ -274,7 +276,8 @@ def test_missing_variants_and_terrains(tmp_path):
         write_run(tmp_path, "ecim", "rough", s, iterations=30 if s == 2 else IT, evals=s == 1)
     md = R.build_report(tmp_path, final_evals=FINAL).read_text()
     assert "## Table 7: ECIM_minus_IMDEEM" in md and "| Metric | Flat | Rough |" in md
-    assert "Unfinished runs (their logged rows are used): ecim/rough/seed2 (30/40)" in md
+    assert ("Unfinished runs (their logged rows are used; paired only with a run of the same length): "
+            "ecim/rough/seed2 (30/40)") in md
     assert "Runs without evaluations (metrics missing, Steps-to-R* censored at 0): ecim/rough/seed2." in md
     rough = md.split("### Rough")[1].split("## ")[0]
     assert "| Metric | ecim - ppo |" in rough
@@ -369,7 +372,8 @@ def test_finished_only_leaves_out_unfinished_runs_and_names_them(tmp_path):
             write_run(tmp_path, v, "flat", s)
     write_run(tmp_path, "ppo", "rough", 1, iterations=30)
     md = R.build_report(tmp_path, tmp_path / "all").read_text()
-    assert "Unfinished runs (their logged rows are used): ppo/rough/seed1 (30/40)." in md and "Terrains: flat, rough." in md
+    assert ("Unfinished runs (their logged rows are used; paired only with a run of the same length): "
+            "ppo/rough/seed1 (30/40).") in md and "Terrains: flat, rough." in md
     md = R.build_report(tmp_path, tmp_path / "fin", finished_only=True).read_text()
     assert "Left out as unfinished (only finished runs are analysed): ppo/rough/seed1 (30/40)." in md
     assert "Terrains: flat." in md and "Unfinished runs" not in md
@@ -423,6 +427,25 @@ def test_the_sign_test_counts_seed_pairs_across_terrains(results):
     r = rows["reward"]  # flat: 1.2 vs 0.975 and 1.175 (ECIM above twice); rough: 0.9 < 0.975, 1.3 > 1.175
     assert (int(r["below"]), int(r["pairs"])) == (1, 4) and float(r["p"]) == pytest.approx(10 / 16)
     assert "Sign test over every seed pair" in md.read_text()
+
+
+def test_a_partial_run_is_paired_only_with_a_run_of_its_length(tmp_path):
+    """ECIM's seed 2 stopped at 30 of 40 iterations: its pair with PPO's finished seed 2 leaves the sign
+    test and the paired seeds; once PPO's seed 2 also stops at 30, the pair is back."""
+    for s in (1, 2):
+        write_run(tmp_path, "ppo", "flat", s, pitch=0.3)
+        write_run(tmp_path, "ecim", "flat", s, pitch=0.05, iterations=30 if s == 2 else IT)
+
+    def pairs():
+        R.build_report(tmp_path, final_evals=FINAL)
+        a = A.analyse(load_runs(tmp_path), final_evals=FINAL)
+        rows = {r["key"]: r for r in _csv(tmp_path / "report/tables/sign_tests.csv")}
+        return int(rows["pitch_rms"]["pairs"]), A.paired(a, ("ecim", "ppo"), "flat", "pitch_rms")[2]
+
+    assert pairs() == (1, [1])
+    shutil.rmtree(tmp_path / "runs/ppo/flat/seed2")
+    write_run(tmp_path, "ppo", "flat", 2, pitch=0.3, iterations=30)
+    assert pairs() == (2, [1, 2])
 
 
 def test_a_supported_direction_with_the_papers_size_outside_says_so():
