@@ -322,10 +322,11 @@ def render_markdown(a: Analysis, figure_names, claim_rows: list[dict], diffs: li
         body.append([label] + cells)
     L += _md_table(["Metric", "Simple", "Medium", "Complex", "Overall"], body) + [""]
     L += ["Sign test over every seed pair on every terrain (a count that needs no interval): in how many pairs "
-          "ECIM's value is below PPO's (ties and pairs with a censored value left out), and the exact two-sided p.",
+          "ECIM's value is below PPO's (ties, pairs with a censored value and pairs of runs of unequal length left "
+          "out), and the exact two-sided p.",
           ""]
     L += _md_table(["Metric", "ECIM below PPO", "Terrains", "p"],
-                   [[r["metric"], f"{r['below']} of {r['pairs']}", r["terrains"] or NA, A.fmt(r["p"], "{:.3f}")]
+                   [[r["metric"].removesuffix(" (%)"), f"{r['below']} of {r['pairs']}", r["terrains"] or NA, A.fmt(r["p"], "{:.3f}")]
                     for r in A.sign_tests(a)]) + [""]
     L += ["## Table 8: Attribution Gain, eq. (26) = mean over terrains of full - ablation (ours [95 % interval] "
           "(paper))", "",

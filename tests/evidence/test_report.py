@@ -427,6 +427,7 @@ def test_the_sign_test_counts_seed_pairs_across_terrains(results):
     r = rows["reward"]  # flat: 1.2 vs 0.975 and 1.175 (ECIM above twice); rough: 0.9 < 0.975, 1.3 > 1.175
     assert (int(r["below"]), int(r["pairs"])) == (1, 4) and float(r["p"]) == pytest.approx(10 / 16)
     assert "Sign test over every seed pair" in md.read_text()
+    assert "| Cumulative Reward | 1 of 4 | flat rough | 0.625 |" in md.read_text()  # a count: no "(%)" unit
 
 
 def test_a_partial_run_is_paired_only_with_a_run_of_its_length(tmp_path):
