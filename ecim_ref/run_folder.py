@@ -53,22 +53,30 @@ def is_finished(out: Path, iterations: int) -> bool:
 
 
 def machine() -> dict:
-    """The CPU model, torch's CPU level (`torch_cpu`: the vector instructions its kernels use,
-    e.g. AVX2 or AVX512; one "AMD EPYC" model name covers both) and the library versions a run's
+    """The CPU model, its identity (`cpu_id`: vendor, family, model, stepping, where /proc/cpuinfo
+    has them; one "AMD EPYC" model name covers several generations), torch's CPU level (`torch_cpu`:
+    the vector instructions its kernels use, e.g. AVX2 or AVX512) and the library versions a run's
     bits depend on: the same commit and seed give the same bits only on the same CPU type and
     library builds (README, Determinism)."""
     import mujoco
     import numpy as np
     import torch
-    cpu = platform.processor() or platform.machine()
+    cpu, ident = platform.processor() or platform.machine(), {}
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
+            key, _, value = (x.strip() for x in line.partition(":"))
+            if not key:  # the first processor's block ends here
                 break
+            if key == "model name":
+                cpu = value
+            elif key in ("vendor_id", "cpu family", "model", "stepping"):
+                ident[key] = value
     except OSError:
         pass
-    return {"cpu": cpu, "torch_cpu": torch.backends.cpu.get_cpu_capability(), "arch": platform.machine(),
+    out = {"cpu": cpu}
+    if len(ident) == 4:
+        out["cpu_id"] = "{vendor_id} family {cpu family} model {model} stepping {stepping}".format_map(ident)
+    return {**out, "torch_cpu": torch.backends.cpu.get_cpu_capability(), "arch": platform.machine(),
             "python": platform.python_version(), "numpy": np.__version__, "torch": torch.__version__,
             "mujoco": mujoco.__version__}
 

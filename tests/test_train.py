@@ -1,5 +1,6 @@
 """The shared training loop: determinism, resume, checkpoints, the CLI and every variant."""
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -91,6 +92,11 @@ def test_config_records_the_machine_and_library_versions(tmp_path):
     assert (m["torch"], m["mujoco"], m["numpy"]) == (torch.__version__, mujoco.__version__, np.__version__)
     assert m["python"] == "%d.%d.%d" % sys.version_info[:3] and m["cpu"] and m["arch"]
     assert m["torch_cpu"] == torch.backends.cpu.get_cpu_capability()
+    info = Path("/proc/cpuinfo").read_text() if Path("/proc/cpuinfo").is_file() else ""
+    first = dict(re.findall(r"^(vendor_id|cpu family|model|stepping)\s*:\s*(.*?)\s*$", info.split("\n\n")[0], re.M))
+    if len(first) == 4:  # the first processor's generation, which one model name ("AMD EPYC") does not tell
+        assert m["cpu_id"] == (f"{first['vendor_id']} family {first['cpu family']} model {first['model']} "
+                               f"stepping {first['stepping']}")
 
 
 def test_config_records_how_the_run_is_evaluated_and_still_loads(tmp_path):
