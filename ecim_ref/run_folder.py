@@ -1,7 +1,7 @@
 """One run's folder: its file names, its checkpoint, whether it is finished, and where its bits came from.
 
 Not part of the paper. A run folder OUT holds config.json (the configuration and the code version),
-metrics.csv (one deterministic row per iteration), timing.csv (wall clock), eval.csv (the periodic
+metrics.csv (one deterministic row per iteration), timing.csv (wall clock; `cpu_clock`), eval.csv (the periodic
 evaluations), checkpoint.pt (everything a bit-exact resume needs) and, once finished, policy.pt (the
 slim final policy). Training (train.py), the plans (plan.py), the sweep, evaluation, serving, playing,
 gait and export all read a folder through this module, so none of them needs the training loop.
@@ -50,6 +50,25 @@ def logged_iterations(out: Path) -> int:
 def is_finished(out: Path, iterations: int) -> bool:
     """Whether OUT holds a whole run of `iterations`: its final policy and every iteration's metrics row."""
     return (Path(out) / POLICY).is_file() and logged_iterations(out) >= iterations
+
+
+def cpu_clock() -> tuple[float, float]:
+    """(this process's CPU seconds so far, all its threads; the host's steal seconds so far, summed over
+    the cores: the time a virtual machine's hypervisor gave other guests, from /proc/stat's `cpu` line, NaN
+    where there is none). Differences over an iteration go into timing.csv as `cpu_s` and `steal_s`, so a
+    slow iteration says whether this run was short of CPU (cpu_s well under threads x wall) or the host
+    took it (steal_s)."""
+    import os
+    import time
+    steal = float("nan")
+    try:
+        with open("/proc/stat") as f:
+            parts = f.readline().split()
+        if parts[:1] == ["cpu"] and len(parts) > 8:
+            steal = int(parts[8]) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError):
+        pass
+    return time.process_time(), steal
 
 
 def machine() -> dict:

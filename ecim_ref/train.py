@@ -38,7 +38,7 @@ from .env import AnymalEnv
 from .task import NUM_ACTIONS, NUM_OBS
 from .ppo import ActorCritic, RolloutStorage, explained_variance, ppo_update
 from .run_folder import (CHECKPOINT, CONFIG, EVAL, METRICS, POLICY, TIMING, CheckpointError, code_version,
-                         is_finished, load_checkpoint, logged_iterations)
+                         cpu_clock, is_finished, load_checkpoint, logged_iterations)
 
 def seeds(root: int) -> dict:
     """Independent seeds for each random stream, derived from the root seed."""
@@ -126,17 +126,20 @@ class Trainer:
         return row
 
     def iterate(self) -> dict:
+        c0, s0 = cpu_clock()
         t0 = time.perf_counter()
         row = self.collect()
         t1 = time.perf_counter()
         row.update(self.learn())
         t2 = time.perf_counter()
+        c2, s2 = cpu_clock()
         self.iteration += 1
         row = {"iteration": self.iteration, "env_steps": self.env_steps, **row}
         n = self.budget.num_envs * self.budget.num_steps
         self.rows.append(row)
         self.timing.append(dict(iteration=self.iteration, collect_s=t1 - t0, learn_s=t2 - t1,
-                                 collect_steps_per_s=n / (t1 - t0), total_steps_per_s=n / (t2 - t0)))
+                                 collect_steps_per_s=n / (t1 - t0), total_steps_per_s=n / (t2 - t0),
+                                 cpu_s=c2 - c0, steal_s=s2 - s0))
         return row
 
     # ------------------------------------------------------------------ files
