@@ -52,6 +52,18 @@ def is_finished(out: Path, iterations: int) -> bool:
     return (Path(out) / POLICY).is_file() and logged_iterations(out) >= iterations
 
 
+STAT_FIELDS = ("user", "nice", "system", "idle", "iowait", "irq", "softirq", "steal")
+"""The first fields of /proc/stat's aggregate `cpu` line, in jiffies (guest time is inside user)."""
+
+
+def cpu_times(line: str) -> dict[str, int]:
+    """The aggregate 'cpu' line of /proc/stat -> jiffies per field of STAT_FIELDS."""
+    parts = line.split()
+    if not parts or parts[0] != "cpu" or len(parts) <= len(STAT_FIELDS):
+        raise ValueError(f"not the aggregate cpu line of /proc/stat: {line!r}")
+    return dict(zip(STAT_FIELDS, map(int, parts[1:1 + len(STAT_FIELDS)])))
+
+
 def cpu_clock() -> tuple[float, float]:
     """(this process's CPU seconds so far, all its threads; the host's steal seconds so far, summed over
     the cores: the time a virtual machine's hypervisor gave other guests, from /proc/stat's `cpu` line, NaN
@@ -63,9 +75,7 @@ def cpu_clock() -> tuple[float, float]:
     steal = float("nan")
     try:
         with open("/proc/stat") as f:
-            parts = f.readline().split()
-        if parts[:1] == ["cpu"] and len(parts) > 8:
-            steal = int(parts[8]) / os.sysconf("SC_CLK_TCK")
+            steal = cpu_times(f.readline())["steal"] / os.sysconf("SC_CLK_TCK")
     except (OSError, ValueError):
         pass
     return time.process_time(), steal

@@ -17,16 +17,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+from ecim_ref.run_folder import STAT_FIELDS as FIELDS, cpu_times  # noqa: E402  (the training's timing.csv reads it too)
 STAT = Path("/proc/stat")
-FIELDS = ("user", "nice", "system", "idle", "iowait", "irq", "softirq", "steal")
-
-
-def cpu_times(line: str) -> dict[str, int]:
-    """The aggregate 'cpu' line of /proc/stat -> jiffies per field (guest time is inside user)."""
-    parts = line.split()
-    if not parts or parts[0] != "cpu":
-        raise ValueError(f"not the aggregate cpu line of /proc/stat: {line!r}")
-    return dict(zip(FIELDS, map(int, parts[1:1 + len(FIELDS)])))
 
 
 def shares(before: dict[str, int], after: dict[str, int]) -> dict[str, float]:

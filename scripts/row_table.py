@@ -58,7 +58,8 @@ def per_row(distance, falls, commands, levels, seconds: float) -> dict[int, dict
     for r in np.unique(levels):
         on = levels == r
         s = on & straight
-        out[int(r)] = dict(walked=float(distance[s].sum() / asked[s].sum()) if asked[s].sum() > 0 else float("nan"),
+        total = asked[s].sum()
+        out[int(r)] = dict(walked=float(distance[s].sum() / total) if total > 0 else float("nan"),
                            falls=int(falls[on].sum()))
     return out
 
