@@ -14,7 +14,9 @@ terrain's cost of a policy step relative to rough, as `python -m ecim_ref bench 
 `--also ROOT` adds the timing.csv of ROOT/runs/... (a run set apart from the plan, e.g. one made
 with another MuJoCo build) to the measurements; only `evidence`'s runs count as done, and a
 `--terrain-factor` given for a terrain with no run in `evidence` takes precedence over an `--also`
-measurement of it (the factor then scales that rough run to the build in use).
+measurement of it (the factor then scales that rough run to the build in use). Last, the
+finished runs of `evidence` (those with policy.pt): their hours of training (collection, learning
+and evaluation seconds of timing.csv), in all and per torch CPU level.
 
 Absolute seconds depend on the machine (config.json records the CPU) and on other work beside a
 run; ratios within one machine type are the figures to quote. `--machine LEVEL` leaves out the
@@ -81,6 +83,23 @@ def measured(evidence: Path, *also: Path, machine: str | None = None, by_machine
                         learn_s=statistics.median(p["lr"]), iteration_s=statistics.median(it),
                         eval_s=statistics.median(p["e"]) if p["e"] else 0.0)
     return out
+
+
+def finished_hours(evidence: Path) -> dict:
+    """The finished runs of `evidence` (those with policy.pt): how many, and their hours of training
+    (collection + learning + evaluation, timing.csv), in all and per torch CPU level (machine_of;
+    None: unrecorded)."""
+    runs, by_level = 0, {}
+    for t in sorted((evidence / "runs").glob("*/*/seed*/timing.csv")):
+        if not (t.parent / "policy.pt").is_file():
+            continue
+        runs += 1
+        of = machine_of(t.parent)
+        for r in _rows(t):
+            s = float(r["collect_s"]) + float(r["learn_s"]) + float(r.get("eval_s") or 0.0)
+            lv = of(int(r["iteration"]))
+            by_level[lv] = by_level.get(lv, 0.0) + s / 3600
+    return dict(runs=runs, hours=sum(by_level.values()), by_level=by_level)
 
 
 def ratios(m: dict) -> list[dict]:
@@ -193,6 +212,10 @@ def main(argv=None) -> int:
     opt_h = sum(r["hours"] for r in left if r["optional"])
     print(f"\nthe plan left: {sum(not r['optional'] for r in left)} runs, {main_h:.1f} h; "
           f"optional: {sum(r['optional'] for r in left)} runs, {opt_h:.1f} h")
+    done = finished_hours(a.evidence)
+    levels = ", ".join(f"{lv or 'unrecorded'} {h:.1f} h" for lv, h in sorted(done["by_level"].items(),
+                                                                         key=lambda kv: str(kv[0])))
+    print(f"finished: {done['runs']} runs, {done['hours']:.1f} h of training ({levels})")
     by = {}
     for r in left:
         by.setdefault((r["run"].split("/")[1], r["run"].split("/")[0], r["basis"]), []).append(r)

@@ -92,3 +92,23 @@ def test_a_resumed_runs_iterations_belong_to_the_machine_each_process_ran_on(tmp
     assert ct.machine_of(tmp_path / "none")(1) is None  # no config.json: no level
     _timing(tmp_path / "runs/ppo/stairs_up/seed2", [5], [5])  # unrecorded: kept by either filter
     assert ct.measured(tmp_path, machine="AVX2")[("stairs_up", "ppo")]["iterations"] == 3
+
+
+def test_the_finished_runs_hours_sum_collection_learning_and_evaluation_per_machine(tmp_path):
+    import json
+    ct = _load()
+    run = tmp_path / "runs/ppo/stairs_up/seed1"
+    _timing(run, [1000, 2000, 900], [100, 100, 300])  # eval_s 2.0 on the second row
+    mach = lambda level: dict(cpu="AMD EPYC", torch_cpu=level)  # noqa: E731
+    (run / "config.json").write_text(json.dumps(dict(code=dict(commit="a", machine=mach("AVX512")),
+                                                     resumed=[dict(iteration=2, commit="b", machine=mach("AVX2"))])))
+    (run / "policy.pt").write_bytes(b"")
+    _timing(tmp_path / "runs/ecim/stairs_up/seed1", [3600], [0])  # no policy.pt: not finished
+    _timing(tmp_path / "runs/ppo/flat/seed1", [1800], [0])
+    (tmp_path / "runs/ppo/flat/seed1/policy.pt").write_bytes(b"")  # no config.json: unrecorded
+    done = ct.finished_hours(tmp_path)
+    assert done["runs"] == 2
+    assert done["by_level"]["AVX512"] == pytest.approx((1100 + 2102) / 3600)
+    assert done["by_level"]["AVX2"] == pytest.approx(1200 / 3600)
+    assert done["by_level"][None] == pytest.approx(0.5)
+    assert done["hours"] == pytest.approx((1100 + 2102 + 1200 + 1800) / 3600)
