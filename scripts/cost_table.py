@@ -36,6 +36,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from ecim_ref.files import read_csv as _rows  # noqa: E402
+from ecim_ref.run_folder import POLICY  # noqa: E402
 
 
 
@@ -91,7 +92,7 @@ def finished_hours(evidence: Path) -> dict:
     None: unrecorded)."""
     runs, by_level = 0, {}
     for t in sorted((evidence / "runs").glob("*/*/seed*/timing.csv")):
-        if not (t.parent / "policy.pt").is_file():
+        if not (t.parent / POLICY).is_file():
             continue
         runs += 1
         of = machine_of(t.parent)
