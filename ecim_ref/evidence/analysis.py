@@ -46,7 +46,8 @@ What the paper leaves open and what we chose
   the paired t interval). One seed gives no interval: "1 seed: anecdote".
 * Paired differences: ECIM - PPO and each ablation - ECIM per terrain and
   metric, paired by seed (the seeds both variants have).
-* Table 2: % change = 100 (ECIM - PPO) / |PPO| per terrain on seed means; a
+* Table 2: % change = 100 (ECIM - PPO) / |PPO| per terrain on the means over
+  the seeds both variants have (`paired_pct`, also each terrain of a range); a
   group is the mean of its terrains' changes (config.TERRAIN_GROUPS; Complex
   also as min..max); Overall over the paper's terrains present.
 * Table 8 (AG, eq. (26)) and Table 9 (Std, ddof 0) over the paper's terrains
@@ -386,11 +387,18 @@ def pct(new: float, old: float) -> float:
     return 100.0 * (new - old) / abs(old) if np.isfinite(new) and np.isfinite(old) and old != 0 else math.nan
 
 
+def paired_pct(a: Analysis, t: str, key: str) -> float:
+    """Table 2's % change on one terrain, 100 (ECIM - PPO) / |PPO| on the means over the seeds both
+    have (`paired`), so that a terrain whose seed pairs are still being trained mixes no unpaired seed."""
+    X, _, seeds = paired(a, ("ecim", "ppo"), t, key)
+    return pct(float(X[0].mean()), float(X[1].mean())) if seeds else math.nan
+
+
 def table2(a: Analysis) -> list[dict]:
     """ECIM vs PPO % change per complexity group (Table 2) with intervals, ours beside the paper's."""
     out = []
     for key, label, pkey in TABLE2_ROWS:
-        per = {t: pct(a.mean("ecim", t, key), a.mean("ppo", t, key)) for t in PAPER_TERRAINS}
+        per = {t: paired_pct(a, t, key) for t in PAPER_TERRAINS}
         per = {t: x for t, x in per.items() if np.isfinite(x)}
         for g, ts in list(TERRAIN_GROUPS.items()) + [("overall", PAPER_TERRAINS)]:
             vals = [per[t] for t in ts if t in per]

@@ -306,7 +306,7 @@ def render_markdown(a: Analysis, figure_names, claim_rows: list[dict], diffs: li
     L += difference_tables(a, diffs)
     L += ["## Table 2: ECIM vs PPO, % change by terrain group (ours [95 % interval] (paper))", "",
           "Simple: Flat; Medium: Slope, Rough; Complex: Stairs Up/Down, Stepping Stones (with the min..max over its "
-          "terrains). % change = 100 (ECIM - PPO) / |PPO| on seed means; negative is better except for reward. "
+          "terrains). % change = 100 (ECIM - PPO) / |PPO| on the means over the seeds both have (each terrain of the range too); negative is better except for reward. "
           "Joint Acceleration RMS is eq. (20)'s (`joint_acc_rms_si`), as the paper's row names it; the last row is "
           "the base Acc RMS of eq. (24), which Table 2 does not have.", ""]
     t2, body = A.table2(a), []

@@ -329,6 +329,8 @@ def test_table2_estimate_is_the_paired_one_when_seed_sets_differ(tmp_path):
     assert row["ours"] == pytest.approx(100 * (1.2 - ppo12) / ppo12)  # ECIM's finals are 1.2, 1.2
     assert row["ci_lo"] <= row["ours"] <= row["ci_hi"]
     assert row["ours"] != pytest.approx(A.pct(a.mean("ecim", "flat", "reward"), a.mean("ppo", "flat", "reward")))
+    simple = next(r for r in A.table2(a) if r["key"] == "reward" and r["group"] == "simple")
+    assert simple["ours_min"] == simple["ours_max"] == pytest.approx(row["ours"])  # the range pairs by seed too
 
 
 def test_bad_results_dirs_give_clear_errors(tmp_path):
