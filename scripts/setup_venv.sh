@@ -2,7 +2,7 @@
 # Create ./.venv and install ecim_ref into it, idempotently.
 # Sourced by tests/run.sh and reproduce.sh; needs only python3 and pip.
 # torch is pinned to 2.13.0 here (a CPU build lies on the project's machines)
-# and MuJoCo to 4.1.0, the build the evidence runs use: height-field contact
+# and MuJoCo to 4.2.0, the build the evidence runs use: height-field contact
 # differs between 4.1.0 and 4.2.0 (README, Determinism). The package itself
 # only asks for ranges, so other machines may differ.
 set -euo pipefail
