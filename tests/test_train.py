@@ -66,6 +66,28 @@ def test_interrupted_and_resumed_run_equals_an_uninterrupted_one(tmp_path, varia
     _same(load_checkpoint(tmp_path / "full" / CHECKPOINT), load_checkpoint(tmp_path / "part" / CHECKPOINT))
 
 
+def test_a_shorter_budget_is_the_prefix_of_a_longer_one(tmp_path):
+    """Nothing in training depends on the total iterations: a run of N iterations is the
+    first N iterations of a longer run, logs, evaluations and learner state alike (N a multiple
+    of eval_every, so that both evaluate at N). This is what lets a plateau seen in a long run
+    stand for the shorter budget."""
+    ev = make_evaluator()
+    short, long_ = _cfg("ecim", "rough"), _cfg("ecim", "rough")
+    short.iterations, long_.iterations = 2, 4
+    train(short, tmp_path / "short", progress=False, evaluator=ev)
+    train(long_, tmp_path / "long", progress=False, evaluator=ev)
+    for name in (METRICS, "eval.csv"):
+        a = (tmp_path / "short" / name).read_text().splitlines()
+        b = (tmp_path / "long" / name).read_text().splitlines()
+        assert len(b) > len(a) > 1, name
+        assert b[:len(a)] == a, name
+    train(long_, tmp_path / "cut", progress=False, evaluator=ev, stop_after=2)
+    a, b = load_checkpoint(tmp_path / "short" / CHECKPOINT), load_checkpoint(tmp_path / "cut" / CHECKPOINT)
+    for k in ("iteration", "env_steps", "lr", "ac", "optimizer", "gen_act", "gen_mb", "objective",
+              "env", "obs", "rows", "evals"):
+        _same(a[k], b[k], k)
+
+
 def test_a_resumed_run_keeps_its_first_commit_and_records_each_resume(tmp_path, monkeypatch):
     import json
     from ecim_ref import train as T
