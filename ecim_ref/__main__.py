@@ -1,7 +1,7 @@
 """Command line: `python -m ecim_ref COMMAND ...`, every COMMAND registered in the table COMMANDS.
 
 A command is a module with `add_arguments(parser)` and `run(args) -> int`
-(sweep, reproduce, play, export) or, where the module doing the work has no
+(sweep, reproduce, play, export, gait, cut) or, where the module doing the work has no
 command line of its own (train, evaluate, bench, audit, plot, report), an
 adapter class here with the same two functions. Only the chosen command's
 module is imported, so `report`, `plot` and `audit` start without torch or
@@ -31,12 +31,14 @@ class Train:
 
     @staticmethod
     def add_arguments(p) -> None:
-        from .arguments import add_cli_arguments
+        from .arguments import add_cli_arguments, positive_int
         add_cli_arguments(p, Train.SHORTHANDS)
         p.add_argument("--out", required=True, type=Path)
         p.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
         p.add_argument("--no-eval", action="store_true", help="skip the periodic evaluations")
         p.add_argument("--no-progress", action="store_true")
+        p.add_argument("--keep-policy-at", type=positive_int, action="append", default=[], metavar="N",
+                       help="also keep the slim policy at iteration N as OUT/policy_itN.pt (repeatable; for `cut`)")
         p.add_argument("--video-every", type=int, default=0, metavar="K",
                        help="also write a 4 s clip to OUT/videos/ at the evaluation at or after every K iterations")
 
@@ -50,7 +52,8 @@ class Train:
         if args.video_every:
             from .media.video import video_evaluator
             ev = video_evaluator(ev, args.video_every)
-        tr = train(cfg, args.out, resume=args.resume, progress=not args.no_progress, evaluator=ev)
+        tr = train(cfg, args.out, resume=args.resume, progress=not args.no_progress, evaluator=ev,
+                   keep_policy_at=tuple(args.keep_policy_at))
         print(f"done: {tr.iteration} iterations, {tr.env_steps} env steps -> {args.out}")
         return 0
 
@@ -252,6 +255,7 @@ COMMANDS = {
     "reproduce": ("ecim_ref.evidence.reproduce", "train variants x terrains x seeds, then report"),
     "play": ("ecim_ref.media.play", "render a checkpoint's policy walking to a video"),
     "export": ("ecim_ref.media.export", "export a checkpoint's actor (TorchScript or ONNX)"),
+    "cut": ("ecim_ref.evidence.cut", "a run's first N iterations as the run folder of N (its policy kept with --keep-policy-at N)"),
     "gait": ("ecim_ref.media.gait", "a policy's gait in numbers: base height, stance, duty, touch-downs, slip, foot pairing"),
 }
 """Every subcommand: name -> (module exposing add_arguments(parser) and run(args) -> int,

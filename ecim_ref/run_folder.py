@@ -3,7 +3,7 @@
 Not part of the paper. A run folder OUT holds config.json (the configuration and the code version),
 metrics.csv (one deterministic row per iteration), timing.csv (wall clock; `cpu_clock`), eval.csv (the periodic
 evaluations), checkpoint.pt (everything a bit-exact resume needs) and, once finished, policy.pt (the
-slim final policy). Training (train.py), the plans (plan.py), the sweep, evaluation, serving, playing,
+slim final policy); policy_itN.pt, where asked for, the slim policy at iteration N. Training (train.py), the plans (plan.py), the sweep, evaluation, serving, playing,
 gait and export all read a folder through this module, so none of them needs the training loop.
 Importing it imports neither torch nor mujoco; `load_checkpoint` and `machine` import them when called.
 """
@@ -20,6 +20,12 @@ TIMING = "timing.csv"
 CONFIG = "config.json"
 EVAL = "eval.csv"
 POLICY = "policy.pt"
+
+
+def policy_at(iteration: int) -> str:
+    """The file name of the slim policy kept at `iteration` of a longer run (`train --keep-policy-at`),
+    from which `cut` makes the run folder of that shorter budget."""
+    return f"policy_it{iteration}.pt"
 
 
 class CheckpointError(RuntimeError):

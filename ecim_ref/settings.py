@@ -56,9 +56,9 @@ CHOICES = _choices()
 LEGACY_KEYS = {"env.randomize": "env.randomize_reset"}
 """config.json keys of older versions that from_dict still reads: old name -> today's field."""
 
-DERIVED_KEYS = ("resolved_budget", "code", "resumed", "evaluation")
+DERIVED_KEYS = ("resolved_budget", "code", "resumed", "evaluation", "cut")
 """config.json keys that train.py writes beside the fields (the budget they resolve to, the code
-version that ran, how it is evaluated); from_dict skips them."""
+version that ran, how it is evaluated, what a cut run was cut from); from_dict skips them."""
 
 
 def _hints(cls) -> dict:

@@ -38,7 +38,7 @@ from .env import AnymalEnv
 from .task import NUM_ACTIONS, NUM_OBS
 from .ppo import ActorCritic, RolloutStorage, explained_variance, ppo_update
 from .run_folder import (CHECKPOINT, CONFIG, EVAL, METRICS, POLICY, TIMING, CheckpointError, code_version,
-                         cpu_clock, is_finished, load_checkpoint, logged_iterations)
+                         cpu_clock, is_finished, load_checkpoint, logged_iterations, policy_at)
 
 def seeds(root: int) -> dict:
     """Independent seeds for each random stream, derived from the root seed."""
@@ -174,15 +174,15 @@ class Trainer:
         if self.evals:
             write_csv(self.out / EVAL, self.evals)
 
-    def save_policy(self) -> None:
+    def save_policy(self, name: str = POLICY) -> None:
         """OUT/policy.pt: the slim final policy (config, networks, position in the run;
         no optimiser, simulation or log), small enough to commit; loads with
-        `evaluate.load_policy`."""
+        `evaluate.load_policy`. `name`: another file (a policy kept on the way, `policy_at`)."""
         self.out.mkdir(parents=True, exist_ok=True)
         buf = io.BytesIO()
         torch.save(dict(iteration=self.iteration, env_steps=self.env_steps, ac=self.ac.state_dict(),
                         config=C.to_dict(self.cfg)), buf)
-        atomic_write_bytes(self.out / POLICY, buf.getvalue())
+        atomic_write_bytes(self.out / name, buf.getvalue())
 
     def write_config(self, evaluation: dict | None = None) -> None:
         """OUT/config.json: the configuration, the resolved budget and the code version. A run
@@ -232,13 +232,16 @@ def _finished_without_checkpoint(cfg: C.TrainConfig, out: Path):
 
 
 def train(cfg: C.TrainConfig, out_dir: Path, resume: bool = False, progress: bool = True,
-          stop_after: int | None = None, evaluator=None, on_iteration=None) -> Trainer:
+          stop_after: int | None = None, evaluator=None, on_iteration=None,
+          keep_policy_at: tuple[int, ...] = ()) -> Trainer:
     """Train one variant on one terrain; returns the trainer at the end.
 
     `stop_after` ends the run after that many iterations of this call (to test
     interruption); `evaluator(trainer)` is called every `eval_every` iterations
     and at the end; `on_iteration(trainer, row)` after every iteration, once its
     evaluation and checkpoint are done (e.g. to move a progress bar).
+    `keep_policy_at`: iterations at which the slim policy is also kept, as
+    OUT/policy_itN.pt (changes nothing else: `cut` makes a run of N iterations from it).
     """
     ck = Path(out_dir) / CHECKPOINT
     if resume and not ck.exists():
@@ -269,6 +272,8 @@ def train(cfg: C.TrainConfig, out_dir: Path, resume: bool = False, progress: boo
             trainer.save()
         if it == b.iterations:
             trainer.save_policy()
+        elif it in keep_policy_at:
+            trainer.save_policy(policy_at(it))
         if on_iteration is not None:
             on_iteration(trainer, row)
         if stop_after is not None and done_here >= stop_after:

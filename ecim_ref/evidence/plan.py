@@ -138,9 +138,9 @@ PLANS = {
 }
 """The plan of each budget (threads 1 for smoke's 8 robots: more threads only cost there, and on a
 busy 2-core machine they made smoke iterations ten times slower)."""
-EXEC_KEYS = ("device", "engine", "nthread", "torch_threads", "code", "resumed", "evaluation")
+EXEC_KEYS = ("device", "engine", "nthread", "torch_threads", "code", "resumed", "evaluation", "cut")
 """config.json keys that do not make a run another run ("evaluation" records the evaluator's fixed settings,
-which runs written before it lack)."""
+which runs written before it lack; "cut": the run is the first iterations of a longer one, `cut`)."""
 
 
 @dataclass
