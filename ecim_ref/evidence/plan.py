@@ -37,8 +37,8 @@ What the paper leaves open and what we chose
   (`refresh_status`).
 * Beyond one machine: `--plan` trains nothing and prints the plan as one
   shell command per line (`plan_commands`): `python -m ecim_ref train` with
-  the run's variant, terrain, seed, budget, threads, device, engine and
-  `--set` settings, `--out OUT/runs/<variant>/<terrain>/seed<k> --resume`.
+  the run's variant, terrain, seed, budget, threads, device, engine,
+  `--set` settings and policies to keep (`--keep-policy-at`), `--out OUT/runs/<variant>/<terrain>/seed<k> --resume`.
   Each line is a resumable run of its own folder with the very configuration
   this plan checks (refresh_status finds it finished), so GNU parallel, a
   Slurm job array or submitit can spread the lines over machines or GPUs;
@@ -89,6 +89,9 @@ class Plan:
     """`--set NAME=VALUE` settings of every run (`ecim.*`: the ECIM variants only)."""
     terrain_overrides: dict = field(default_factory=dict)
     """terrain -> `--set` settings of that terrain's runs, after `overrides` (the user's come last)."""
+    keep_policy_at: dict = field(default_factory=dict)
+    """terrain -> iterations at which that terrain's runs also keep their slim policy (`train
+    --keep-policy-at`), so that `cut` can make the shorter budget's run of them; changes no result."""
 
     @property
     def runs(self) -> dict:
@@ -117,13 +120,16 @@ EVIDENCE = Plan(waves=(Wave({"flat": C.VARIANTS}),
                        Wave({t: PAIR for t in C.TERRAIN_GROUPS["medium"]}),
                        Wave({"stairs_up": ABLATIONS}, optional=True)),
                 seeds=3, overrides=("ppo.actor_hidden=128,64,32", "ppo.critic_hidden=128,64,32"),
-                terrain_overrides={"flat": ("iterations=500", *C.LEGGED_GYM_FLAT)})
+                terrain_overrides={"flat": ("iterations=500", *C.LEGGED_GYM_FLAT)},
+                keep_policy_at={"slope": (500,), "rough": (500,)})
 """The evidence set, trained by `--standard` and served from evidence/ by `--quick`, in four waves:
 flat ground with all five variants; the complex terrains (Table 2's group: stairs up, stairs down,
 stepping stones) with PPO and ECIM; the medium ones (slope, rough) with PPO and ECIM; and, if time
 remains, the three ablations on stairs up. Seed 1 goes across a wave before seed 2, so a wave cut
 short still holds comparable PPO/ECIM pairs. Flat ground stops at 500 iterations: PPO's evaluation
-reward there had reached 97 % of its 1000-iteration value on the plant before (evidence/archive/README.md)."""
+reward there had reached 97 % of its 1000-iteration value on the plant before (evidence/archive/README.md).
+Slope and rough keep their policy at iteration 500 as well: if both methods plateau by then, their
+runs can be cut to 500 (`cut`) and the other seeds trained for 500 (evidence/README.md)."""
 EVIDENCE_DIR = Path(__file__).resolve().parents[2] / "evidence"
 """The committed evidence: EVIDENCE_DIR/runs/<variant>/<terrain>/seed<k>/."""
 ALL = Plan(waves=per_terrain({t: C.VARIANTS for t in PAPER_TERRAINS}), seeds=1,
@@ -150,6 +156,7 @@ class PlannedRun:
     done: int = 0  # iterations already logged
     status: str = "new"  # new, partial or finished
     settings: tuple = ()  # the --set settings that made cfg (plan, terrain, user)
+    keep_policy_at: tuple = ()  # iterations at which the run also keeps its slim policy (Plan.keep_policy_at)
 
     @property
     def name(self) -> str:
@@ -254,7 +261,8 @@ def make_plan(budget: str = "standard", variants=None, terrains=None, seeds: int
                                         ecim=C.variant_config(v))
                     sets = (*plan.overrides, *plan.terrain_overrides.get(t, ()), *user)
                     cfg = S.validate(S.apply_overrides(cfg, sets, ppo_skips_ecim=True))
-                    runs.append(PlannedRun(cfg, out / "runs" / v / t / f"seed{s}", settings=sets))
+                    keep = tuple(i for i in plan.keep_policy_at.get(t, ()) if i < cfg.resolved_budget().iterations)
+                    runs.append(PlannedRun(cfg, out / "runs" / v / t / f"seed{s}", settings=sets, keep_policy_at=keep))
     if not runs:
         raise ValueError(f"the {budget} plan has no run of variant {', '.join(variants)} on terrain "
                          f"{', '.join(terrains)}")
@@ -278,6 +286,7 @@ def plan_commands(plan: list[PlannedRun], python: str = "python") -> list[str]:
                 "--seed", str(c.seed), "--budget", c.budget, "--nthread", str(c.nthread),
                 "--torch-threads", str(c.torch_threads), "--device", c.device, "--engine", c.engine]
         argv += [a for s in sets for a in ("--set", s)]
+        argv += [a for i in r.keep_policy_at for a in ("--keep-policy-at", str(i))]
         argv += ["--no-progress", "--out", str(r.out), "--resume"]
         lines.append(shlex.join(argv))
     return lines

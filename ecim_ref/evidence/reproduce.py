@@ -126,7 +126,7 @@ def run_plan(plan: list[PlannedRun], progress: bool = True, stop_after_runs: int
                     bar.update(tr.iteration - seen[0])
                     seen[0] = tr.iteration
             tr = train(r.cfg, r.out, resume=True, progress=False, evaluator=evaluate, stop_after=its_left,
-                       on_iteration=advance)
+                       on_iteration=advance, keep_policy_at=r.keep_policy_at)
             advance(tr, None)  # a no-op unless the checkpoint was ahead of metrics.csv
             if its_left is not None:
                 its_left -= tr.iteration - r.done

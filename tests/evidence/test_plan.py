@@ -36,11 +36,14 @@ def test_the_plan_is_one_command_per_run_with_its_settings(capsys, tmp_path):
 
 
 def test_the_evidence_plan_commands_carry_each_terrains_settings(capsys, tmp_path):
-    lines = _plan(capsys, "--standard", "--terrains", "flat,rough", "--seeds", "1", "--out", str(tmp_path / "e"))
+    lines = _plan(capsys, "--standard", "--terrains", "flat,rough,stairs_up", "--seeds", "1",
+                  "--out", str(tmp_path / "e"))
     argv = {(a[a.index("--variant") + 1], a[a.index("--terrain") + 1]): a for a in map(shlex.split, lines)}
-    assert len(argv) == 5 + 2
+    assert len(argv) == 5 + 2 + 5
     for (v, t), a in argv.items():
         assert ("iterations=500" in a) == (t == "flat") and "ppo.actor_hidden=128,64,32" in a
+        # the medium terrains keep their policy at 500, to be cut there if both methods plateau
+        assert (a[a.index("--keep-policy-at") + 1] == "500" if t == "rough" else "--keep-policy-at" not in a), (v, t)
 
 
 @pytest.mark.mujoco
