@@ -37,10 +37,12 @@ def test_cpu_clock_counts_this_process_cpu_and_the_hosts_steal():
     from ecim_ref.run_folder import cpu_clock
     c0, s0 = cpu_clock()
     t = time.perf_counter()
-    while time.perf_counter() - t < 0.2:  # busy: CPU time grows with the wall clock
-        pass
+    while cpu_clock()[0] - c0 < 0.15 and time.perf_counter() - t < 60:  # busy: CPU time grows
+        pass                                                            # (however busy the machine is)
     c1, s1 = cpu_clock()
-    assert 0.1 < c1 - c0 < 1.0
+    assert 0.15 <= c1 - c0 <= time.perf_counter() - t + 0.01  # one thread: no more CPU than wall clock
+    time.sleep(0.3)  # asleep: it hardly grows
+    assert cpu_clock()[0] - c1 < 0.1
     if Path("/proc/stat").is_file():
         assert math.isfinite(s0) and 0.0 <= s0 <= s1
     else:
