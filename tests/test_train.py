@@ -81,8 +81,8 @@ def test_a_shorter_budget_is_the_prefix_of_a_longer_one(tmp_path):
         b = (tmp_path / "long" / name).read_text().splitlines()
         assert len(b) > len(a) > 1, name
         assert b[:len(a)] == a, name
-    train(long_, tmp_path / "cut", progress=False, evaluator=ev, stop_after=2)
-    a, b = load_checkpoint(tmp_path / "short" / CHECKPOINT), load_checkpoint(tmp_path / "cut" / CHECKPOINT)
+    train(long_, tmp_path / "long_at_2", progress=False, evaluator=ev, stop_after=2)
+    a, b = load_checkpoint(tmp_path / "short" / CHECKPOINT), load_checkpoint(tmp_path / "long_at_2" / CHECKPOINT)
     for k in ("iteration", "env_steps", "lr", "ac", "optimizer", "gen_act", "gen_mb", "objective",
               "env", "obs", "rows", "evals"):
         _same(a[k], b[k], k)

@@ -4,8 +4,9 @@ of a budget of N iterations.
 Not part of the paper. Nothing in training depends on the total number of iterations (the learning
 rate, AECPOM's beta_t, the curriculum and every random stream only see the iterations done so far;
 tests/test_train.py checks it), so the first N iterations of a longer run are, bit for bit, a run of
-N iterations: the same metrics.csv, eval.csv and timing.csv rows and, where the long run kept its slim
-policy at N (`train --keep-policy-at N`, file `policy_itN.pt`), the same final policy. This lets a
+N iterations: the same metrics.csv and eval.csv rows (timing.csv: the wall clock those iterations
+took in the long run) and, where the long run kept its slim policy at N (`train --keep-policy-at N`,
+file `policy_itN.pt`), the same final policy. This lets a
 plateau seen in a long run stand for a shorter budget without training that run again (the evidence
 plan's rule: one budget per terrain, so a seed trained longer is cut to the others' budget).
 
@@ -23,7 +24,6 @@ import io
 import json
 import os
 import shutil
-import sys
 import tempfile
 from pathlib import Path
 
@@ -101,11 +101,7 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
-    """The `cut` subcommand: 0 on success, 2 on bad input."""
-    try:
-        out = cut_run(args.run, args.iterations, args.out)
-    except (ValueError, CheckpointError, FileNotFoundError, PermissionError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+    """The `cut` subcommand: 0 on success; bad input raises, and the command line makes it one line, exit 2."""
+    out = cut_run(args.run, args.iterations, args.out)
     print(f"wrote {out}: the first {args.iterations} iterations of {args.run}")
     return 0

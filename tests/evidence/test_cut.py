@@ -48,7 +48,7 @@ def test_the_cut_of_a_long_run_is_the_short_run(runs):
     assert set(a["ac"]) == set(b["ac"]) and all((a["ac"][k] == b["ac"][k]).all() for k in a["ac"])
     ca, cb = (json.loads((p / CONFIG).read_text()) for p in (out, runs / "short"))
     assert ca.pop("cut") == {"from_iterations": 4, "policy": policy_at(2)}
-    ca.pop("code"), cb.pop("code")
+    del ca["code"], cb["code"]  # the commit each ran at
     assert ca == cb
     # the long run kept only the one extra file, and a resume of the cut run trains nothing
     assert (runs / "long" / policy_at(2)).is_file() and not (runs / "long" / policy_at(4)).exists()
