@@ -1,0 +1,32 @@
+"""scripts/edge_study.py: which base positions are off the height field, and by which side."""
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _load():
+    spec = importlib.util.spec_from_file_location("edge_study", ROOT / "scripts" / "edge_study.py")
+    m = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(m)
+    return m
+
+
+def test_off_terrain_and_side_classify_positions_against_the_extent():
+    es = _load()
+    extent = (-5.0, 85.0, -5.0, 37.0)  # the default terrain's: 10 x 4 tiles of 8 m and a 5 m border
+    xyz = np.array([[0.0, 0.0, 0.5],      # on it
+                    [85.0, 37.0, 0.5],    # on its corner: still on it
+                    [85.1, 10.0, 0.5],    # past the far row's edge
+                    [-5.2, 10.0, 0.5],    # past the first row's edge
+                    [40.0, -6.0, -30.0],  # off a side column, falling
+                    [40.0, 37.5, 0.5],    # off the other side
+                    [40.0, 10.0, -3.0]])  # on the xy extent but 3 m below the floor
+    off = es.off_terrain(xyz, extent, z_floor=-2.0)
+    assert off.tolist() == [False, False, True, True, True, True, True]
+    sides = [es.SIDES[i] for i in es.side(xyz[off], extent)]
+    assert sides == ["x+", "x-", "y-", "y+", "below"]
+    # the axis it overshoots most decides a corner
+    assert es.SIDES[es.side([[90.0, 38.0, 0.0]], extent)[0]] == "x+"
