@@ -121,17 +121,17 @@ EVIDENCE = Plan(waves=(Wave({"flat": C.VARIANTS}),
                        Wave({"stairs_up": ABLATIONS}, optional=True)),
                 seeds=3, overrides=("ppo.actor_hidden=128,64,32", "ppo.critic_hidden=128,64,32"),
                 terrain_overrides={"flat": ("iterations=500", *C.LEGGED_GYM_FLAT)},
-                keep_policy_at={"rough": (500,)})
+                keep_policy_at={})
 """The evidence set, trained by `--standard` and served from evidence/ by `--quick`, in four waves:
 flat ground with all five variants; the complex terrains (Table 2's group: stairs up, stairs down,
 stepping stones) with PPO and ECIM; the medium ones (slope, rough) with PPO and ECIM; and, if time
 remains, the three ablations on stairs up. Seed 1 goes across a wave before seed 2, so a wave cut
 short still holds comparable PPO/ECIM pairs. Flat ground stops at 500 iterations: PPO's evaluation
 reward there had reached 97 % of its 1000-iteration value on the plant before (evidence/archive/README.md).
-Rough keeps its policy at iteration 500 as well: if both methods plateau by then, its runs can be
-cut to 500 (`cut`) and the other seeds trained for 500 (evidence/README.md). Slope kept it too until
-its seed 1 pair failed that rule (ECIM's final reward 2.9 % below its 1000-iteration value), so
-slope trains 1000 iterations."""
+Slope and rough kept their policy at iteration 500 as well (`keep_policy_at`), so that their runs
+could be cut to 500 (`cut`) if both methods plateaued by then (evidence/README.md's rule); seed 1
+failed that rule on both (slope: ECIM's final reward 2.9 % below its 1000-iteration value; rough:
+PPO's 2.4 %), so they train 1000 iterations and keep no policy at 500."""
 EVIDENCE_DIR = Path(__file__).resolve().parents[2] / "evidence"
 """The committed evidence: EVIDENCE_DIR/runs/<variant>/<terrain>/seed<k>/."""
 ALL = Plan(waves=per_terrain({t: C.VARIANTS for t in PAPER_TERRAINS}), seeds=1,

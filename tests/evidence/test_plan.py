@@ -42,8 +42,8 @@ def test_the_evidence_plan_commands_carry_each_terrains_settings(capsys, tmp_pat
     assert len(argv) == 5 + 2 + 5
     for (v, t), a in argv.items():
         assert ("iterations=500" in a) == (t == "flat") and "ppo.actor_hidden=128,64,32" in a
-        # rough keeps its policy at 500, to be cut there if both methods plateau (slope failed the rule)
-        assert (a[a.index("--keep-policy-at") + 1] == "500" if t == "rough" else "--keep-policy-at" not in a), (v, t)
+        # slope and rough failed the plateau rule, so no terrain keeps a policy at 500 any more
+        assert "--keep-policy-at" not in a, (v, t)
 
 
 @pytest.mark.mujoco
