@@ -23,7 +23,6 @@ The rollout is deterministic from --seed on one machine. Not part of the paper.
 """
 from __future__ import annotations
 
-import dataclasses
 import sys
 from pathlib import Path
 

@@ -1,17 +1,10 @@
 """scripts/edge_study.py: which base positions are off the height field, and by which side."""
-import importlib.util
-from pathlib import Path
-
 import numpy as np
-
-ROOT = Path(__file__).resolve().parents[2]
+from conftest import ROOT, load_module
 
 
 def _load():
-    spec = importlib.util.spec_from_file_location("edge_study", ROOT / "scripts" / "edge_study.py")
-    m = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(m)
-    return m
+    return load_module(ROOT / "scripts" / "edge_study.py")
 
 
 def test_off_terrain_and_side_classify_positions_against_the_extent():

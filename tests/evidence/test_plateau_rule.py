@@ -1,18 +1,13 @@
 """scripts/plateau_rule.py: the evidence plan's plateau rule against hand-computed figures."""
-import importlib.util
 import json
 from pathlib import Path
 
 import pytest
-
-ROOT = Path(__file__).resolve().parents[2]
+from conftest import ROOT, load_module
 
 
 def _load():
-    spec = importlib.util.spec_from_file_location("plateau_rule", ROOT / "scripts" / "plateau_rule.py")
-    m = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(m)
-    return m
+    return load_module(ROOT / "scripts" / "plateau_rule.py")
 
 
 def _run(folder: Path, rewards: dict, level_at, iterations=200, logged=None):
