@@ -121,13 +121,14 @@ def _part_ratio(m: dict, variant: str, part: str) -> float:
     return statistics.median(xs) if xs else 1.0
 
 
-def estimate(m: dict, factors: dict, own: set | None = None) -> list[dict]:
-    """The evidence plan's runs not yet finished, with their estimated hours. `own`: the (terrain,
-    variant) keys of `m` measured in the evidence folder itself (default: all of them); a terrain
-    with none of its own and a factor takes rough's figures times the factor."""
+def estimate(m: dict, factors: dict, own: set | None = None, evidence: Path | None = None) -> list[dict]:
+    """The evidence plan's runs not yet finished in `evidence` (default: the committed evidence/), with
+    their estimated hours. `own`: the (terrain, variant) keys of `m` measured in the evidence folder
+    itself (default: all of them); a terrain with none of its own and a factor takes rough's figures
+    times the factor."""
     own = set(m) if own is None else own
     from ecim_ref.evidence.plan import EVIDENCE, make_plan
-    plan = make_plan("standard", out=ROOT / "evidence")
+    plan = make_plan("standard", out=ROOT / "evidence" if evidence is None else evidence)
     out = []
     for r in plan:
         if r.status == "finished":

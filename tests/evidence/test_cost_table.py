@@ -67,10 +67,11 @@ def test_a_factor_scales_a_rough_run_measured_apart_but_not_one_of_the_evidence(
     for v in ("ecim_minus_aecpom", "ecim_minus_mcrf", "ecim_minus_imdeem"):
         m[("flat", v)] = f(2.0, 2.0)
     factors = dict(rough=0.5, slope=1.0, stairs_up=1.0, stairs_down=1.0, stepping_stones=1.0)
-    apart = {r["run"]: r for r in ct.estimate(m, factors, own={k for k in m if k[0] == "flat"})}
+    # an empty evidence folder: every run of the plan is still to run, whatever is committed
+    apart = {r["run"]: r for r in ct.estimate(m, factors, own={k for k in m if k[0] == "flat"}, evidence=tmp_path)}
     assert apart["ppo/rough/seed1"]["iteration_s"] == pytest.approx(4.0 * 0.5 + 1.0)
     assert apart["ppo/rough/seed1"]["basis"] == "PPO on rough, collection x 0.50"
-    mine = {r["run"]: r for r in ct.estimate(m, factors)}  # rough measured in the evidence itself
+    mine = {r["run"]: r for r in ct.estimate(m, factors, evidence=tmp_path)}  # rough measured in the evidence itself
     assert mine["ppo/rough/seed1"]["iteration_s"] == pytest.approx(5.0) and mine["ppo/rough/seed1"]["basis"] == "measured"
 
 
