@@ -60,8 +60,8 @@ def study(policy_path, robots: int, seconds: float, seed: int, mean: bool, nthre
     env = AnymalEnv(cfg.terrain, robots, seed=seed, nthread=nthread, device="cpu", cfg=cfg.env)
     t = env.terrain
     nx, ny = t.heights.shape
-    extent = (-t.border, -t.border + (nx - 1) * t.horizontal_scale,
-              -t.border, -t.border + (ny - 1) * t.horizontal_scale)
+    (x0, y0), h = t.corner, t.horizontal_scale
+    extent = (x0, x0 + (nx - 1) * h, y0, y0 + (ny - 1) * h)
     z_floor = float(t.heights.min()) - 2.0
     env.set_levels(np.arange(robots) % cfg.env.num_rows)
     obs = env.reset()

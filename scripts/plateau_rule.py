@@ -18,24 +18,30 @@ error). Not part of the paper.
 from __future__ import annotations
 
 import argparse
-import csv
 import json
+import sys
 from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
 
 PAIR = ("ppo", "ecim")
 
 
 def _column(path: Path, name: str) -> dict[int, float]:
-    with open(path, newline="") as f:
-        return {int(float(r["iteration"])): float(r[name]) for r in csv.DictReader(f) if r.get(name, "") != ""}
+    from ecim_ref.files import read_csv
+    return {int(float(r["iteration"])): float(r[name]) for r in read_csv(path) if r.get(name, "") != ""}
 
 
-def final_value(evals: dict[int, float], upto: int, n: int = 3) -> float:
-    """The mean of the last `n` evaluations at iterations <= upto."""
-    its = sorted(i for i in evals if i <= upto)[-n:]
-    if len(its) < n:
-        raise ValueError(f"fewer than {n} evaluations up to iteration {upto}")
-    return sum(evals[i] for i in its) / n
+def final_value(evals: dict[int, float], upto: int) -> float:
+    """The report's final value (`analysis.final_window`: the mean of the last FINAL_EVALS evaluations)
+    of the evaluations at iterations <= upto."""
+    import numpy as np
+    from ecim_ref.evidence.analysis import FINAL_EVALS, final_window
+    its = np.array(sorted(i for i in evals if i <= upto))
+    if its.size < FINAL_EVALS:
+        raise ValueError(f"fewer than {FINAL_EVALS} evaluations up to iteration {upto}")
+    return float(np.mean([evals[i] for i in its[final_window(its)]]))
 
 
 def mean_row(levels: dict[int, float], upto: int, window: int = 50) -> float:
