@@ -1,6 +1,6 @@
 """How often a trained policy, in training conditions, walks off the edge of the terrain's height field.
 
-    python scripts/edge_study.py POLICY [--robots 512] [--seconds 20] [--seed 0] [--mean] [--nthread 2]
+    python scripts/edge_study.py POLICY [POLICY ...] [--robots 512] [--seconds 20] [--seed 0] [--mean] [--nthread 2]
 
 The terrain (`terrain.make_terrain`) is `num_rows` x `num_cols` tiles of 8 m inside a flat border of
 5 m: 90 x 42 m for the defaults (10 x 4 tiles). legged_gym's is 10 x 20 tiles inside a border of
@@ -9,7 +9,7 @@ ends one on base contact only), and the episode runs on until its time-out or un
 the simulation (the task's `unstable`). With 5 m of border, a robot on an outer row or column that keeps
 walking away from the centre reaches the edge within 9 m.
 
-This rolls POLICY (a policy.pt or checkpoint.pt) out on its own task in its training conditions
+This rolls each POLICY (a policy.pt or checkpoint.pt) out on its own task in its training conditions
 (randomisation, pushes, command resampling, the curriculum; actions sampled from the policy's Gaussian
 unless --mean), one episode length by default, with the robots spread evenly over the rows (robot i on
 row i mod num_rows; the env gives columns), and counts:
@@ -96,21 +96,28 @@ def study(policy_path, robots: int, seconds: float, seed: int, mean: bool, nthre
 def main(argv=None) -> int:
     from ecim_ref.arguments import OneLineParser, positive_float
     p = OneLineParser(prog="edge_study.py", description=__doc__.split("\n")[0])
-    p.add_argument("policy", type=Path, help="a policy.pt or checkpoint.pt")
+    p.add_argument("policy", type=Path, nargs="+", help="policy.pt or checkpoint.pt files, studied one after another")
     p.add_argument("--robots", type=int, default=512)
     p.add_argument("--seconds", type=positive_float, default=20.0)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--mean", action="store_true", help="the policy's mean action instead of a sample")
     p.add_argument("--nthread", type=int, default=2)
     a = p.parse_args(argv)
-    if not a.policy.is_file():
-        p.error(f"POLICY: no file {a.policy}")
+    for path in a.policy:
+        if not path.is_file():
+            p.error(f"POLICY: no file {path}")
     if a.robots < 1:
         p.error(f"--robots must be at least 1, got {a.robots}")
-    r = study(a.policy, a.robots, a.seconds, a.seed, a.mean, a.nthread)
+    for path in a.policy:
+        report(path, study(path, a.robots, a.seconds, a.seed, a.mean, a.nthread), a)
+    return 0
+
+
+def report(path, r: dict, a) -> None:
+    """Print one policy's counts."""
     x0, x1, y0, y1 = r["extent"]
     n_ep = max(r["episodes"], 1)
-    print(f"{a.policy}: {r['robots']} robots x {r['steps']} steps ({a.seconds:g} s), training conditions, "
+    print(f"{path}: {r['robots']} robots x {r['steps']} steps ({a.seconds:g} s), training conditions, "
           f"{'mean' if a.mean else 'sampled'} actions, seed {a.seed}; height field x {x0:g}..{x1:g} m, y {y0:g}..{y1:g} m")
     print(f"episodes ended: {r['episodes']}; after leaving the height field: {r['left']} ({100 * r['left'] / n_ep:.1f} %: "
           f"by time-out {r['left_timeout']}, by instability or base contact {r['left_other']}); "
@@ -118,7 +125,6 @@ def main(argv=None) -> int:
     print(f"robot-steps off the height field: {r['off_steps']} ({100 * r['off_steps'] / (r['robots'] * r['steps']):.2f} %)")
     print("robots that left, by row: " + " ".join(f"{i}:{n}" for i, n in enumerate(r["by_row"])))
     print("by side: " + " ".join(f"{s}:{n}" for s, n in zip(SIDES, r["by_side"])))
-    return 0
 
 
 if __name__ == "__main__":

@@ -23,3 +23,20 @@ def test_off_terrain_and_side_classify_positions_against_the_extent():
     assert sides == ["x+", "x-", "y-", "y+", "below"]
     # the axis it overshoots most decides a corner
     assert es.SIDES[es.side([[90.0, 38.0, 0.0]], extent)[0]] == "x+"
+
+
+def test_every_policy_is_checked_before_any_is_studied(tmp_path, capsys, monkeypatch):
+    es = _load()
+    first = tmp_path / "policy.pt"
+    first.write_bytes(b"")
+    studied = []
+    monkeypatch.setattr(es, "study", lambda path, *a: studied.append(path))
+    try:
+        es.main([str(first), str(tmp_path / "missing.pt")])
+    except SystemExit as e:
+        assert e.code == 2
+    else:
+        raise AssertionError("a missing second policy must exit non-zero")
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "POLICY" in err[0] and "missing.pt" in err[0]
+    assert studied == []
