@@ -207,7 +207,7 @@ def main(argv=None) -> int:
             print(f"| {k[0]} | {k[1]} | {k[2]} | {f['runs']} | {f['iterations']} | {f['collect_s']:.2f} | "
                   f"{f['learn_s']:.2f} | {f['iteration_s']:.2f} |")
     try:
-        left = estimate(m, factors, own)
+        left = estimate(m, factors, own, a.evidence)
     except ValueError as e:
         p.error(str(e))
     main_h = sum(r["hours"] for r in left if not r["optional"])

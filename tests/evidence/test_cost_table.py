@@ -113,3 +113,15 @@ def test_the_finished_runs_hours_sum_collection_learning_and_evaluation_per_mach
     assert done["by_level"]["AVX2"] == pytest.approx(1200 / 3600)
     assert done["by_level"][None] == pytest.approx(0.5)
     assert done["hours"] == pytest.approx((1100 + 2102 + 1200 + 1800) / 3600)
+
+
+def test_the_plan_left_is_read_from_the_evidence_folder_given(tmp_path, capsys):
+    from ecim_ref.evidence.plan import EVIDENCE, make_plan
+    ct = _load()
+    _timing(tmp_path / "runs/ppo/rough/seed1", [4, 4, 4], [1, 1, 1])  # measured, but no policy.pt: not finished
+    factors = [a for t in ("flat", "slope", "stairs_up", "stairs_down", "stepping_stones")
+               for a in ("--terrain-factor", f"{t}=1")]
+    assert ct.main([str(tmp_path)] + factors) == 0
+    plan = [r for r in make_plan("standard", out=tmp_path) if (r.cfg.variant, r.cfg.terrain) not in EVIDENCE.optional]
+    assert all(r.status != "finished" for r in plan)
+    assert f"the plan left: {len(plan)} runs," in capsys.readouterr().out  # none of the committed runs counts here
