@@ -41,9 +41,15 @@ What the paper leaves open and what we chose
   bound that `stats.bound` derives, and a verdict only if the bound cannot
   overturn it (`stats.verdict`).
 * Over seeds: mean, sample std (ddof 1) and the 95 % bootstrap t interval
-  (`stats`: estimate +- t_(n-1) x the bootstrap standard error, 10000
-  resamples seeded by the quantity's name; for a mean or a paired difference
-  the paired t interval). One seed gives no interval: "1 seed: anecdote".
+  (`stats`: estimate +- t_(n-1) x the bootstrap standard error, every
+  resample enumerated where they are few, else 10000 seeded by the
+  quantity's name; for a mean or a paired difference the paired t
+  interval). One seed gives no interval: "1 seed: anecdote".
+* Over terrains (Tables 2, 8 and 9, Sec. 4.4.1's averages and the claims
+  built on them): a terrain enters only with at least MIN_SEEDS_ACROSS seed
+  pairs (seeds, for one variant's Std) when some terrain has that many; with
+  one its spread is unknown, and an interval over the terrains would have
+  no degree of freedom. Its own tables still show it, as an anecdote.
 * Paired differences: ECIM - PPO and each ablation - ECIM per terrain and
   metric, paired by seed (the seeds both variants have).
 * Table 2: % change = 100 (ECIM - PPO) / |PPO| per terrain on the means over
@@ -76,6 +82,18 @@ TERRAIN_LABEL = {"flat": "Flat", "slope": "Slope", "rough": "Rough", "stairs_up"
                  "stairs_down": "Stairs Down", "stepping_stones": "Stepping Stones", "slope_down": "Slope Down"}
 PAPER_NAME = {v: v.upper() if v in ("ppo", "ecim") else "ECIM_minus_" + v.split("_")[-1].upper() for v in VARIANTS}
 TABLE_NO = dict(zip(VARIANTS, (3, 4, 5, 6, 7)))
+MIN_SEEDS_ACROSS = 2
+"""Seed pairs (seeds, for one variant) a terrain needs to enter a figure over several terrains."""
+
+
+def across(n_seeds: dict) -> list:
+    """The terrains (of {terrain: seed pairs}) that enter a figure over several: those with at least
+    MIN_SEEDS_ACROSS pairs, since one pair would leave the whole interval without a degree of
+    freedom; all with any when none has so many (the figure is then an anecdote)."""
+    full = [t for t, n in n_seeds.items() if n >= MIN_SEEDS_ACROSS]
+    return full or [t for t, n in n_seeds.items() if n > 0]
+
+
 MODULES = {"AECPOM": "ecim_minus_aecpom", "MCRF": "ecim_minus_mcrf", "IMDEEM": "ecim_minus_imdeem"}
 COMPARISONS = (("ecim", "ppo"),) + tuple((v, "ecim") for v in MODULES.values())
 """The paired differences of the report: ECIM - PPO, then each ablation - ECIM."""
@@ -337,10 +355,9 @@ def compare(a: Analysis, variants, terrains, key: str, stat=stat_diff, min_terra
     if name in a.cache:
         return a.cache[name]
     groups, cens, used, n_pairs = [], [False] * len(variants), [], []
-    for t in terrains:
-        if any(not a.values(v, t, key) for v in need):
-            continue
-        X, C, seeds = paired(a, variants, t, key)
+    per = {t: paired(a, variants, t, key) for t in terrains if all(a.values(v, t, key) for v in need)}
+    for t in across({t: len(p[2]) for t, p in per.items()}):
+        X, C, seeds = per[t]
         if seeds:
             groups.append(X)
             cens = [c or d for c, d in zip(cens, C)]
@@ -401,8 +418,9 @@ def table2(a: Analysis) -> list[dict]:
         per = {t: paired_pct(a, t, key) for t in PAPER_TERRAINS}
         per = {t: x for t, x in per.items() if np.isfinite(x)}
         for g, ts in list(TERRAIN_GROUPS.items()) + [("overall", PAPER_TERRAINS)]:
-            vals = [per[t] for t in ts if t in per]
-            c = compare(a, ("ecim", "ppo"), tuple(t for t in ts if t in per), key, stat_pct)
+            ts = tuple(across({t: len(paired(a, ("ecim", "ppo"), t, key)[2]) for t in ts if t in per}))
+            vals = [per[t] for t in ts]
+            c = compare(a, ("ecim", "ppo"), ts, key, stat_pct)
             pv = PT.TABLE2[pkey][g] if pkey else None
             # ours: the paired estimate over the seeds both variants have, the one the interval is
             # about (it equals the mean of `vals` when the seed sets are equal)
@@ -410,7 +428,7 @@ def table2(a: Analysis) -> list[dict]:
             out.append(dict(metric=label, key=key, group=g, ours=ours,
                             ci_lo=c["lo"], ci_hi=c["hi"], bound=c["bound"], n_min=c["n_min"],
                             ours_min=min(vals, default=math.nan), ours_max=max(vals, default=math.nan),
-                            terrains=" ".join(t for t in ts if t in per),
+                            terrains=" ".join(ts),
                             paper="..".join(pv) if isinstance(pv, tuple) else pv))
     return out
 
@@ -422,8 +440,9 @@ def attribution(a: Analysis, module: str, key: str) -> dict:
 
 def cross_std(a: Analysis, v: str, key: str, terrains=PAPER_TERRAINS) -> tuple[float, int]:
     """Std over the paper's terrains, or those of `terrains` (ddof 0, Table 9), of a variant's seed means,
-    and their number (>= 2)."""
-    vals = [x for x in (a.mean(v, t, key) for t in terrains) if np.isfinite(x)]
+    and their number (>= 2); the terrains with MIN_SEEDS_ACROSS seeds enter (`across`)."""
+    n = {t: a.cells.get((v, t, key), {}).get("n", 0) for t in terrains if np.isfinite(a.mean(v, t, key))}
+    vals = [a.mean(v, t, key) for t in across(n)]
     return (float(M.cross_terrain_std(vals)), len(vals)) if len(vals) >= 2 else (math.nan, len(vals))
 
 

@@ -295,7 +295,10 @@ def render_markdown(a: Analysis, figure_names, claim_rows: list[dict], diffs: li
           f"* Cells: `mean [95 % interval] (paper)` over seeds: mean +- Student's t (n - 1 degrees of freedom) x the "
           f"bootstrap standard error (every resample enumerated where there are at most {A.S.EXACT_MAX:,}: "
           f"n^n for n seeds, 27 for three; else {a.n_boot} seeded random ones); `(1 seed)`: "
-          f"an anecdote, no interval; `{NA}` = no data. Tables 2, 8 and 9 use the paper's six terrains only.", ""]
+          f"an anecdote, no interval; `{NA}` = no data. Tables 2, 8 and 9 use the paper's six terrains only; "
+          f"a figure over several terrains (Tables 2, 8 and 9, Sec. 4.4.1's averages, the claims built on them) "
+          f"takes a terrain only with at least {A.MIN_SEEDS_ACROSS} seed pairs (seeds, for one variant's Std) "
+          f"when some terrain has that many; with fewer, its own tables show it as an anecdote.", ""]
     L += list(served_lines)
     for v in a.variants:
         L += [f"## Table {A.TABLE_NO[v]}: {A.PAPER_NAME[v]} (ours (paper))", ""] + variant_table(a, v) + [""]

@@ -288,7 +288,9 @@ def test_missing_variants_and_terrains(tmp_path):
     assert (steps["n"], steps["n_censored"], float(steps["mean"])) == ("2", "2", 20.0)
     claims = {r["claim"]: r for r in _csv(tmp_path / "report/tables/claims.csv")}
     assert claims["MCRF has the strongest AG on Pitch RMS (most negative)"]["terrains"] == "flat"
-    assert claims["ECIM has the lowest cross-terrain Std of Pitch RMS"]["terrains"] == "flat, rough"
+    # rough has one ECIM/PPO pair with evaluations: it stays out of a figure over terrains, and a Std
+    # over flat alone is none (`analysis.across`)
+    assert claims["ECIM has the lowest cross-terrain Std of Pitch RMS"]["terrains"] == "—"
 
 
 def test_terrains_may_differ_in_iterations_but_not_within_one(tmp_path):
@@ -398,6 +400,30 @@ def test_the_cross_terrain_std_claim_compares_over_the_terrains_both_variants_ha
     row = next(r for r in _csv(tmp_path / "report/tables/claims.csv")
                if r["claim"] == "ECIM has the lowest cross-terrain Std of Pitch RMS")
     assert row["ours"] == "ppo 0.0100, ecim 0.0075" and row["terrains"] == "flat, rough"
+
+
+def test_a_terrain_with_one_seed_pair_stays_out_of_the_figures_over_terrains(tmp_path):
+    """ECIM_minus_MCRF has seeds 1-2 on flat and seed 1 on rough (a wave being trained): its AG, the
+    Table 9 Std and Table 2's overall group use flat alone, with an interval, and rough's one pair
+    is an anecdote in its own comparison only."""
+    for (v, t), vals in LAST.items():
+        for s, (p, q) in enumerate(vals, 1):
+            write_run(tmp_path, v, t, s, pitch=p, torque=q)
+    write_run(tmp_path, "ecim_minus_mcrf", "rough", 1, pitch=0.30, torque=0.3)
+    for v in ("ppo", "ecim"):
+        write_run(tmp_path, v, "stairs_up", 1, pitch=0.30, torque=0.3)
+    a = A.analyse(load_runs(tmp_path), final_evals=FINAL)
+    ag = A.attribution(a, "MCRF", "reward")
+    assert ag["terrains"] == ["flat"] and ag["n_min"] == 2
+    assert ag["estimate"] == pytest.approx(1.2 - 0.5)  # ECIM's flat finals 1.2, 1.2; MCRF's 0.5, 0.5
+    assert np.isfinite(ag["lo"]) and ag["lo"] <= ag["estimate"] <= ag["hi"]  # an interval, not an anecdote
+    alone = A.compare(a, ("ecim", "ecim_minus_mcrf"), ("rough",), "reward")
+    assert alone["terrains"] == ["rough"] and alone["n_min"] == 1 and math.isnan(alone["lo"])
+    assert A.cross_std(a, "ecim_minus_mcrf", "pitch_rms") == (pytest.approx(math.nan, nan_ok=True), 1)
+    overall = next(r for r in A.table2(a) if r["key"] == "reward" and r["group"] == "overall")
+    assert overall["terrains"] == "flat rough" and overall["n_min"] == 2
+    complex_ = next(r for r in A.table2(a) if r["key"] == "reward" and r["group"] == "complex")
+    assert complex_["terrains"] == "stairs_up" and complex_["n_min"] == 1  # alone, it is the anecdote
 
 
 def test_a_claims_figure_is_read_from_the_number_its_text_starts_with():
