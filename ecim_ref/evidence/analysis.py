@@ -418,9 +418,9 @@ def table2(a: Analysis) -> list[dict]:
         per = {t: paired_pct(a, t, key) for t in PAPER_TERRAINS}
         per = {t: x for t, x in per.items() if np.isfinite(x)}
         for g, ts in list(TERRAIN_GROUPS.items()) + [("overall", PAPER_TERRAINS)]:
-            ts = tuple(across({t: len(paired(a, ("ecim", "ppo"), t, key)[2]) for t in ts if t in per}))
+            c = compare(a, ("ecim", "ppo"), tuple(t for t in ts if t in per), key, stat_pct)
+            ts = c["terrains"]  # those `across` let in
             vals = [per[t] for t in ts]
-            c = compare(a, ("ecim", "ppo"), ts, key, stat_pct)
             pv = PT.TABLE2[pkey][g] if pkey else None
             # ours: the paired estimate over the seeds both variants have, the one the interval is
             # about (it equals the mean of `vals` when the seed sets are equal)
