@@ -253,6 +253,8 @@ COMMANDS = {
     "plot": (Plot, "draw one run's learning curve as a PNG"),
     "report": (Report, "the paper's Tables 2-9 and Figs. 5-9 from a results directory"),
     "reproduce": ("ecim_ref.evidence.reproduce", "train variants x terrains x seeds, then report"),
+    "publish": ("ecim_ref.evidence.publish", "write evidence/REPORT.md and README's results block from the "
+                "committed runs"),
     "play": ("ecim_ref.media.play", "render a checkpoint's policy walking to a video"),
     "export": ("ecim_ref.media.export", "export a checkpoint's actor (TorchScript or ONNX)"),
     "cut": ("ecim_ref.evidence.cut", "a run's first N iterations as the run folder of N (its policy kept with --keep-policy-at N)"),
