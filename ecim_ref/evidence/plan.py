@@ -92,6 +92,9 @@ class Plan:
     keep_policy_at: dict = field(default_factory=dict)
     """terrain -> iterations at which that terrain's runs also keep their slim policy (`train
     --keep-policy-at`), so that `cut` can make the shorter budget's run of them; changes no result."""
+    hours: tuple = ()
+    """(the required waves, the optional ones): the plan's estimated wall time in hours on the project's
+    machine, one training at a time, as measured from its runs; () where none is measured."""
 
     @property
     def runs(self) -> dict:
@@ -121,7 +124,7 @@ EVIDENCE = Plan(waves=(Wave({"flat": C.VARIANTS}),
                        Wave({"stairs_up": ABLATIONS}, optional=True)),
                 seeds=3, overrides=("ppo.actor_hidden=128,64,32", "ppo.critic_hidden=128,64,32"),
                 terrain_overrides={"flat": ("iterations=500", *C.LEGGED_GYM_FLAT)},
-                keep_policy_at={})
+                keep_policy_at={}, hours=(52, 14))
 """The evidence set, trained by `--standard` and served from evidence/ by `--quick`, in four waves:
 flat ground with all five variants; the complex terrains (Table 2's group: stairs up, stairs down,
 stepping stones) with PPO and ECIM; the medium ones (slope, rough) with PPO and ECIM; and, if time
@@ -131,7 +134,10 @@ reward there had reached 97 % of its 1000-iteration value on the plant before (e
 Slope and rough kept their policy at iteration 500 as well (`keep_policy_at`), so that their runs
 could be cut to 500 (`cut`) if both methods plateaued by then (evidence/README.md's rule); seed 1
 failed that rule on both (slope: ECIM's final reward 2.9 % below its 1000-iteration value; rough:
-PPO's 2.4 %), so they train 1000 iterations and keep no policy at 500."""
+PPO's 2.4 %), so they train 1000 iterations and keep no policy at 500. Its hours are those of the
+committed runs' timing.csv on a 2-core AMD EPYC (AVX512 type; `python scripts/cost_table.py evidence`,
+2026-12-24): 53.5 h for the 46 finished runs, the 45 required and one optional, and 12.1 h estimated
+for the 8 optional runs left."""
 EVIDENCE_DIR = Path(__file__).resolve().parents[2] / "evidence"
 """The committed evidence: EVIDENCE_DIR/runs/<variant>/<terrain>/seed<k>/."""
 ALL = Plan(waves=per_terrain({t: C.VARIANTS for t in PAPER_TERRAINS}), seeds=1,
@@ -292,6 +298,31 @@ def plan_commands(plan: list[PlannedRun], python: str = "python") -> list[str]:
         argv += ["--no-progress", "--out", str(r.out), "--resume"]
         lines.append(shlex.join(argv))
     return lines
+
+
+def summary(budget: str) -> str:
+    """A budget's plan in one line, for `--help`: each wave's terrains x variants and iterations, the
+    seeds, the size of an iteration, the settings of every run and the plan's estimated hours."""
+    plan, b = plan_of(budget), C.BUDGETS[budget]
+
+    def its(t: str) -> int:
+        cfg = S.apply_overrides(C.TrainConfig(terrain=t, budget=budget), plan.terrain_overrides.get(t, ()))
+        return cfg.resolved_budget().iterations
+    waves = []
+    for w in plan.waves:
+        ts = list(w.runs)
+        vs = list(dict.fromkeys(v for t in ts for v in w.runs[t]))
+        n = sorted({its(t) for t in ts})
+        waves.append(("optional: " if w.optional else "") + f"{', '.join(ts)} x "
+                     + (f"{len(vs)} variants" if len(vs) == len(C.VARIANTS) else ", ".join(vs))
+                     + f" ({'/'.join(map(str, n))} iterations)")
+    seeds = f"seeds 1-{plan.seeds}" if plan.seeds > 1 else "seed 1"
+    text = (f"{'; '.join(waves)}; {seeds}; {b.num_envs} robots x {b.num_steps} steps an iteration"
+            + (f"; --set {' '.join(plan.overrides)}" if plan.overrides else ""))
+    if plan.hours:
+        text += (f"; about {plan.hours[0]:g} h on a 2-core CPU, one run at a time"
+                 + (f" (the optional wave {plan.hours[1]:g} h more)" if len(plan.hours) > 1 and plan.hours[1] else ""))
+    return text
 
 
 def describe(plan: list[PlannedRun]) -> str:

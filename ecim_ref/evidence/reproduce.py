@@ -42,7 +42,7 @@ from pathlib import Path
 
 from .. import config as C
 from .. import settings as S
-from .plan import EVIDENCE_DIR, PLANS, PlannedRun, describe, make_plan, plan_commands, plan_of, refresh_status
+from .plan import EVIDENCE_DIR, PLANS, PlannedRun, describe, make_plan, plan_commands, plan_of, refresh_status, summary
 
 
 def _evals_left(done: int, b: C.Budget) -> int:
@@ -171,8 +171,7 @@ def reproduce(budget: str = "standard", variants=None, terrains=None, seeds: int
 def add_arguments(p) -> None:
     """The options of `python -m ecim_ref reproduce` (and reproduce.sh)."""
     g = p.add_mutually_exclusive_group()
-    for name, what in (("standard", "the evidence set (default): flat x 5 variants, rough and stairs_up x ppo, ecim; "
-                        "seeds 1-3; 1024 robots x 24 steps x 1000 iterations (500 on flat); 128-64-32 actor and critic"),
+    for name, what in (("standard", f"the evidence set (default): {summary('standard')}"),
                        ("tiny", "5 variants x the paper's 6 terrains at 128 robots x 24 steps x 12 iterations"),
                        ("paper", "5 variants x 6 terrains x 3 seeds at the paper's 2048 x 24 x 2000"),
                        ("smoke", "seconds: ppo, ecim x flat, rough at 8 robots x 8 steps x 3 iterations (tests)")):

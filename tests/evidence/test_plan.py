@@ -85,3 +85,22 @@ def test_the_wall_time_estimate_uses_each_terrains_calibration(tmp_path):
     secs, its, evs = estimate(plan, cal)
     assert (its, evs) == (500 + 1000 + 400, 10 + 20 + 8)
     assert secs == pytest.approx(3 * 5.0 + 500 * 2.0 + 10 * 10.0 + 1000 * 3.0 + 20 * 20.0 + 400 * 4.0 + 8 * 20.0)
+
+
+def test_the_standard_budgets_help_is_built_from_the_evidence_plan_and_states_its_hours():
+    import argparse
+    from ecim_ref.evidence import plan as P
+    from ecim_ref.evidence import reproduce
+    p = argparse.ArgumentParser()
+    reproduce.add_arguments(p)
+    text = next(a.help for a in p._actions if "--standard" in a.option_strings)
+    assert all(t in text for t in P.EVIDENCE.runs), text  # every terrain of the plan, none hard-coded
+    assert "flat x 5 variants (500 iterations)" in text and "seeds 1-3" in text and "optional: stairs_up" in text
+    assert f"about {P.EVIDENCE.hours[0]:g} h" in text and f"{P.EVIDENCE.hours[1]:g} h more" in text
+    grown = P.Plan(waves=(*P.EVIDENCE.waves, P.Wave({"slope_down": P.PAIR})), seeds=2, hours=(60,))
+    old = P.PLANS["standard"]
+    try:
+        P.PLANS["standard"] = grown
+        assert "slope_down x ppo, ecim" in P.summary("standard") and "about 60 h" in P.summary("standard")
+    finally:
+        P.PLANS["standard"] = old
