@@ -303,6 +303,13 @@ def build_parser(argv=None) -> argparse.ArgumentParser:
     return p
 
 
+EXTRAS = {"matplotlib": "report", "PIL": "video", "imageio": "video", "imageio_ffmpeg": "video", "onnx": "export",
+          "onnxruntime": "export", "onnxscript": "export", "rsl_rl": "rsl_rl", "tensordict": "rsl_rl",
+          "mujoco_warp": "gpu", "warp": "gpu"}
+"""The packages outside the reference's four (numpy, torch, mujoco, tqdm) that a command may import, and the
+extra of pyproject.toml that installs each: a command that lacks one says which, in one line."""
+
+
 def _user_errors() -> tuple:
     """The exceptions that mean bad input: one line, exit 2."""
     from .run_folder import CheckpointError  # light: no torch
@@ -320,6 +327,13 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except ModuleNotFoundError as e:
+        package = (e.name or "").split(".")[0]
+        if package not in EXTRAS:
+            raise
+        print(f"error: this needs the Python package {package!r}: pip install -e '.[{EXTRAS[package]}]'",
+              file=sys.stderr)
+        return 2
     except Exception as e:
         if isinstance(e, _user_errors()):
             print(f"error: {str(e).splitlines()[0] if str(e) else type(e).__name__}", file=sys.stderr)

@@ -135,3 +135,17 @@ def test_train_with_settings_writes_them_to_a_config_that_loads_back(tmp_path):
     assert S.load_config(out) == want
     d = json.loads((out / "config.json").read_text())
     assert d["ppo"]["actor_hidden"] == [32, 16] and d["ecim"]["beta_max"] == 0.02
+
+
+def test_a_command_that_needs_an_extra_names_it_in_one_line(tmp_path):
+    import shutil
+    run = tmp_path / "runs" / "ppo" / "flat" / "seed1"
+    run.mkdir(parents=True)
+    for name in ("config.json", "metrics.csv", "eval.csv"):
+        shutil.copy(ROOT / "evidence" / "runs" / "ppo" / "flat" / "seed1" / name, run / name)
+    code = ("import sys; sys.modules['matplotlib'] = None  # as if the report extra were not installed\n"
+            "from ecim_ref.__main__ import main\n"
+            f"sys.exit(main(['report', {str(tmp_path)!r}, '--out', {str(tmp_path / 'r')!r}]))")
+    r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2 and r.stderr.strip().splitlines() == [
+        "error: this needs the Python package 'matplotlib': pip install -e '.[report]'"], r.stderr[-2000:]
