@@ -47,9 +47,11 @@ What the paper leaves open and what we chose
   R_max = r_step_max * (1 - gamma^H) / (1 - gamma).  The caller derives
   r_step_max from the environment's positive reward scales.  This bound is
   loose, so R_t / R_max stays well below 1 in practice.
-* Defaults (`config.ECIMConfig`, and `AdaptiveEntropy`'s; the paper says only
-  that {beta_max, tau} were found by grid search): beta_max = 0.005, our
-  grid search's choice (PAPER_NOTES.md, "Unpublished hyper-parameters");
+* Defaults (`AdaptiveEntropy`'s; the paper says only that {beta_max, tau}
+  were found by grid search): beta_max = 0.005, the best of 0.005, 0.01, 0.02
+  and 0.04 on flat ground (from 0.02 up the action std grew until learning
+  collapsed; in ecim_ref: config.ECIMConfig, and PAPER_NOTES.md, "Unpublished
+  hyper-parameters");
   beta_min = 0.001 (keeps the Gaussian's std from collapsing); tau = 200
   episodes (with 1024-4096 environments and 1000-step episodes, tens of
   episodes end per 24-step PPO iteration, so the window spans a few
@@ -60,8 +62,8 @@ What the paper leaves open and what we chose
   evaluations run every 50.  Under the terrain curriculum a promotion to a
   harder row lowers these returns and so raises beta_t again: more
   exploration when the task gets harder, which is the text's intent.  The
-  learning-speed metrics, by contrast, come from the evaluations
-  (PAPER_NOTES.md).
+  learning-speed metrics, by contrast, come from the evaluations, where the
+  rows are fixed.
 * Sign convention.  Eq. (4) writes L^PPO = L^CLP + c1 L^VF, mixing an objective
   to maximise with a loss to minimise.  We treat every term as a loss to
   minimise; `entropy_term` returns -beta_t * mean(H), which, when minimised,
@@ -178,7 +180,7 @@ def beta_decay(R_t: float, beta_max: float, beta_min: float, R_max: float) -> fl
 
 
 def beta_constant(beta: float = 0.005) -> float:
-    """Ablation without AECPOM: a constant entropy coefficient (PPO's, config.PPOConfig.entropy_coef)."""
+    """Ablation without AECPOM: a constant entropy coefficient, PPO's (in ecim_ref: config.PPOConfig.entropy_coef)."""
     return float(beta)
 
 

@@ -55,11 +55,11 @@ What the paper leaves open and what we chose
   including the current visit, so an unseen state earns exactly eta_cnt
   (Bellemare's + 0.01 would give 10 eta).  Rewards use the counts from before
   the rollout; `update` adds its states afterwards.
-* Default eta (`config.ECIMConfig`: eta_icm = eta_rnd = 0.002, eta_cnt =
-  0.0005; the paper gives none): each bonus about 1 % of legged_gym's task
-  reward per policy step; how they were set and searched is in
-  PAPER_NOTES.md ("Unpublished hyper-parameters").  The class defaults
-  follow the config.
+* Default eta (eta_icm = eta_rnd = 0.002, eta_cnt = 0.0005; the paper gives
+  none): each bonus about 1 % of legged_gym's task reward per policy step;
+  ten times larger, the bonuses outweighed the near-zero task reward of the
+  first iterations and learning stalled (in ecim_ref: config.ECIMConfig,
+  and PAPER_NOTES.md, "Unpublished hyper-parameters").
 
 References
 ----------

@@ -27,8 +27,8 @@ What the paper leaves open and what we chose
 --------------------------------------------
 * Units. Tables 3-7 give Torque RMS 0.06-0.12 and Acc RMS 0.05-0.09; neither
   can be N*m or m/s^2 for a ~50 kg ANYmal C.  We report SI values *and*
-  normalised ones: torque / 80 N*m (the actuator limit, forcerange in
-  anymal/anymal_c.xml) and base acceleration / g.  The normalised values are
+  normalised ones: torque / 80 N*m (ANYmal C's actuator limit; in ecim_ref:
+  the forcerange of anymal/anymal_c.xml) and base acceleration / g.  The normalised values are
   the ones placed beside the paper's numbers (PAPER_COMPARABLE); the SI values
   go in their own columns.  Pitch is in radians (0.05-0.09 rad = 3-5 deg is
   plausible as printed).
@@ -47,7 +47,8 @@ What the paper leaves open and what we chose
   average return": we use 90 % of the best final return among the variants on
   that terrain (r_star_from_finals).
 * AG sign: eq. (26) is full minus ablated, so for lower-is-better metrics a
-  useful module has a negative AG; Table 8 follows this (see paper_audit).
+  useful module has a negative AG; Table 8 follows this, all 12 checkable
+  entries (in ecim_ref: evidence/paper_audit.py recomputes them).
 * Cross-terrain Std (Table 9): the population std (ddof=0) over the six
   terrains reproduces all 20 checkable entries of Table 9 from Tables 3-7;
   ddof=1 does not.  ddof=0 is the default.

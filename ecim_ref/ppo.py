@@ -340,7 +340,7 @@ def entropy_bonus_loss(L_ppo, entropy, entropy_coef, actor_critic=None, batch=No
     """PPO's minibatch loss with a constant entropy bonus, L^PPO - c_ent E[H] (rsl_rl).
 
     The default ``loss_fn`` of `ppo_update`; ECIM passes its eq. (16) instead
-    (`ecim.Objective.loss`). Returns (loss, dict of extra logged floats).
+    (in ecim_ref: ecim.Objective.loss). Returns (loss, dict of extra logged floats).
     """
     return L_ppo - entropy_coef * entropy.mean(), {}  # L^PPO - c_ent E[H]
 
@@ -349,9 +349,9 @@ def ppo_update(actor_critic, optimizer, storage, hp, *, generator, entropy_coef,
                loss_fn=entropy_bonus_loss):
     """Epochs x minibatches of gradient steps on the loss ``loss_fn`` assembles.
 
-    ``hp`` holds the hyper-parameters, under the names of `config.PPOConfig`
-    (Table 1; any object with these attributes will do, e.g. a
-    ``types.SimpleNamespace``): num_learning_epochs, num_mini_batches,
+    ``hp`` holds the hyper-parameters of Table 1 as attributes (any object
+    with them will do, e.g. a ``types.SimpleNamespace``; in ecim_ref:
+    config.PPOConfig): num_learning_epochs, num_mini_batches,
     clip_param, value_loss_coef, use_clipped_value_loss, desired_kl, schedule,
     max_grad_norm. ``entropy_coef`` (PPO's constant, or ECIM's beta_t) and
     ``learning_rate`` (the adaptive schedule's current value) change between

@@ -47,9 +47,10 @@ What the paper leaves open and what we chose
     gravity, 0.2 on linear velocity), so L_S asks the mean action to be
     insensitive at the scale of sensor noise, not to ignore real state
     changes.  CAPS likewise draws s' close to s, with a small per-task sigma.
-  - lambda_T = 0.003, lambda_S = 0.015 (`config.ECIMConfig`): our grid
-    search's choice (Sec. 3.4 gives no values); the reasoning that set the
-    order of magnitude, and the search, are in PAPER_NOTES.md ("Unpublished
+  - lambda_T = 0.003, lambda_S = 0.015: our grid search's choice (Sec. 3.4
+    gives no values), 0.3 times a first pair set to keep each weighted term
+    at 1-10 % of the PPO surrogate, small enough not to flatten the gait
+    (in ecim_ref: config.ECIMConfig, and PAPER_NOTES.md, "Unpublished
     hyper-parameters").
 
 References

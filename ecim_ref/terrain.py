@@ -68,7 +68,8 @@ import mujoco
 import numpy as np
 import torch
 
-from .config import TERRAINS
+TERRAINS = ("flat", "slope", "slope_down", "rough", "stairs_up", "stairs_down", "stepping_stones")
+"""The terrains this module builds; in ecim_ref: config.TERRAINS, the same names (a test checks)."""
 
 PLATFORM = 3.0            # m, spawn platform side
 STONES_PLATFORM = 4.0     # m, platform side on stepping stones
@@ -216,7 +217,7 @@ class Terrain:
         return {}
 
     def height_at_torch(self, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
-        """`height_at` in torch, on x's device and dtype (the height scan of env.py).
+        """`height_at` in torch, on x's device and dtype (for a height scan every policy step; in ecim_ref: env.py's).
 
         The same surface as `height_at` (each cell split along its diagonal
         into two planar triangles), looked up from a table of the triangles'
@@ -258,7 +259,7 @@ class Terrain:
     def add_to_spec(self, spec: mujoco.MjSpec, name: str = "terrain") -> None:
         """Add the hfield asset and a static world geom, friction 1 (Rudin et al.).
 
-        contype 1 / conaffinity 2, as the plane in env.py: it collides with the
+        contype 1 / conaffinity 2, as a flat world's plane (in ecim_ref: env.py's): it collides with the
         robot's geoms (contype 2 / conaffinity 1) and with any default geom.
         """
         data, size, pos = self._hfield()

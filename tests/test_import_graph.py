@@ -4,7 +4,7 @@ layers: the reference (ecim_ref/) imports nothing of the evidence pipeline (evid
 
 from imports import all_modules, imports
 
-REFERENCE_ALGORITHM = ("ppo", "entropy", "smooth", "intrinsic", "metrics")
+REFERENCE_ALGORITHM = ("ppo", "entropy", "smooth", "intrinsic", "metrics", "terrain")
 """The modules that stand alone (tests/test_standalone.py loads each by file path)."""
 
 
