@@ -95,6 +95,12 @@ __all__ = [
 ]
 
 
+def _bad_shapes(fn: str, expected: str, **given) -> ValueError:
+    """The error of `fn` given tensors of the wrong shapes: the shapes it expects, and those it got."""
+    got = ", ".join(f"{k} {tuple(getattr(v, 'shape', ()))}" for k, v in given.items())
+    return ValueError(f"{fn}: expected {expected}; got {got}")
+
+
 class DiscountedReturnTracker:
     """Per-environment discounted episode return G = sum_k gamma^k r_k.
 
@@ -120,6 +126,9 @@ class DiscountedReturnTracker:
         rewards, dones: [num_envs].  Returns a float tensor [num_done] on the
         rewards' device, in environment order.
         """
+        if rewards.numel() != self.num_envs or dones.numel() != self.num_envs:
+            raise _bad_shapes("DiscountedReturnTracker.step", f"rewards and dones [{self.num_envs}]",
+                              rewards=rewards, dones=dones)
         self._follow(rewards.device)
         dones = dones.to(device=rewards.device).bool().reshape(-1)
         self.G += self.discount * rewards.reshape(-1).to(torch.float64)  # G += gamma^k r_k
@@ -147,6 +156,8 @@ def moving_average_return(G_history: Iterable[float] | torch.Tensor, tau: int) -
     min(tau, len) entries.  Returns 0.0 for an empty history (no episode has
     completed yet).
     """
+    if isinstance(G_history, torch.Tensor) and G_history.dim() > 1:
+        raise _bad_shapes("moving_average_return", "G_history [K], oldest first", G_history=G_history)
     if isinstance(G_history, torch.Tensor):
         values = [float(v) for v in G_history.reshape(-1).tolist()]
     else:
@@ -222,6 +233,8 @@ class AdaptiveEntropy:
 
     def observe(self, completed_G: torch.Tensor | Iterable[float]) -> None:
         """Append the returns of newly completed episodes (any order-preserving iterable)."""
+        if isinstance(completed_G, torch.Tensor) and completed_G.dim() > 1:
+            raise _bad_shapes("AdaptiveEntropy.observe", "completed_G [num_done]", completed_G=completed_G)
         if isinstance(completed_G, torch.Tensor):
             values = completed_G.detach().reshape(-1).cpu().tolist()
         else:

@@ -81,6 +81,12 @@ from torch import nn
 __all__ = ["RunningMeanStd", "RewardNormaliser", "ICM", "RND", "PseudoCount", "combined_reward", "IMDEEM"]
 
 
+def _bad_shapes(fn: str, expected: str, **given) -> ValueError:
+    """The error of `fn` given tensors of the wrong shapes: the shapes it expects, and those it got."""
+    got = ", ".join(f"{k} {tuple(getattr(v, 'shape', ()))}" for k, v in given.items())
+    return ValueError(f"{fn}: expected {expected}; got {got}")
+
+
 class _Keyed:
     """state_dict()/load_state_dict() of the attributes in KEYS; tensors are
     cloned to CPU and follow the next input's device after loading."""
@@ -108,7 +114,13 @@ class RunningMeanStd(_Keyed):
         self.var = torch.ones(self.shape, dtype=torch.float64)  # identity while count == 0
         self.count = 0.0
 
+    def _check(self, fn: str, x: torch.Tensor) -> None:
+        if self.shape and tuple(x.shape[-len(self.shape):]) != self.shape:
+            raise _bad_shapes(f"RunningMeanStd.{fn}", f"x [..., {', '.join(map(str, self.shape))}]", x=x)
+
     def update(self, x: torch.Tensor) -> None:
+        """Add the samples of x [..., *shape] (every leading index one sample)."""
+        self._check("update", x)
         x = x.detach().to(torch.float64).reshape(-1, *self.shape)
         if x.shape[0] == 0:
             return
@@ -121,6 +133,8 @@ class RunningMeanStd(_Keyed):
         self.var, self.count = M2 / total, total
 
     def normalise(self, x: torch.Tensor, clip: float | None = None) -> torch.Tensor:
+        """(x - mean) / std of x [..., *shape], clipped to +-clip if given."""
+        self._check("normalise", x)
         y = (x - self.mean.to(x.device, x.dtype)) / torch.sqrt(self.var.to(x.device, x.dtype) + 1e-8)
         return y if clip is None else y.clamp(-clip, clip)
 
@@ -138,6 +152,9 @@ class RewardNormaliser(_Keyed):
 
     def __call__(self, raw: torch.Tensor, dones: torch.Tensor) -> torch.Tensor:
         """raw, dones: [T, N]; returns raw / sqrt(Var[G] + 1e-8), same shape."""
+        if raw.dim() != 2 or dones is None or dones.shape != raw.shape:
+            raise _bad_shapes("RewardNormaliser", "raw and dones [T, N] (a rollout of T steps of N envs)",
+                              raw=raw, dones=dones)
         if self.G is None or self.G.shape[0] != raw.shape[1]:
             self.G = torch.zeros(raw.shape[1], dtype=torch.float64)
         G, done, returns = self.G.to(raw.device), dones.to(raw.device).bool(), []
@@ -212,8 +229,17 @@ class ICM(_Learned):
                                    "inv": _mlp(2 * feature_dim, hidden, act_dim)})
         self.optimiser = torch.optim.Adam(self.nets.parameters(), lr=lr)
 
+    def _check(self, fn: str, s, a, s_next, dones=None) -> None:
+        """A ValueError unless s, s_next are [..., state_dim], a [..., act_dim] and dones [...] on one leading shape."""
+        D, A = self.nets["phi"][0].in_features, self.nets["inv"][-1].out_features
+        if (s.dim() < 1 or s.shape[-1] != D or s_next.shape != s.shape or a.shape != (*s.shape[:-1], A)
+                or (dones is not None and dones.shape != s.shape[:-1])):
+            raise _bad_shapes(f"ICM.{fn}", f"s, s_next [..., {D}], a [..., {A}] and dones [...] (one leading shape, "
+                              "e.g. [T, N])", s=s, a=a, s_next=s_next, dones=dones)
+
     def losses(self, s, a, s_next) -> tuple[torch.Tensor, torch.Tensor]:
         """(L_inv, L_fwd) on a batch, with grad."""
+        self._check("losses", s, a, s_next)
         phi_s, phi_next = self.nets["phi"](s), self.nets["phi"](s_next)
         a_hat = self.nets["inv"](torch.cat([phi_s, phi_next], -1))  # g(phi(s), phi(s')) -> a
         f = self.nets["fwd"](torch.cat([phi_s, a], -1))  # f_psi(phi(s), a) -> phi(s')
@@ -221,15 +247,20 @@ class ICM(_Learned):
 
     def combined(self, L_inv: torch.Tensor, L_fwd: torch.Tensor) -> torch.Tensor:
         """The ICM loss from its two parts."""
+        if torch.as_tensor(L_inv).dim() or torch.as_tensor(L_fwd).dim():
+            raise _bad_shapes("ICM.combined", "L_inv and L_fwd scalars, shape ()", L_inv=L_inv, L_fwd=L_fwd)
         w_F = self.forward_weight
         return (1 - w_F) * L_inv + w_F * L_fwd  # (1 - w_F) L_I + w_F L_F
 
     def loss(self, s, a, s_next) -> torch.Tensor:
+        """(1 - w_F) L_inv + w_F L_fwd on a batch, with grad."""
+        self._check("loss", s, a, s_next)
         return self.combined(*self.losses(s, a, s_next))
 
     @torch.no_grad()
     def error(self, s, a, s_next) -> torch.Tensor:
         """The norm of eq. (11): ||phi(s') - f_psi(phi(s), a)||^2 over features; shape = leading dims."""
+        self._check("error", s, a, s_next)
         f = self.nets["fwd"](torch.cat([self.nets["phi"](s), a], -1))
         return ((self.nets["phi"](s_next) - f) ** 2).sum(-1)
 
@@ -241,6 +272,7 @@ class ICM(_Learned):
         (optional, a `RewardNormaliser`): the error is divided by the running std
         of its discounted sum before eta multiplies it (IMDEEM's setting).
         """
+        self._check("reward", s, a, s_next, dones)
         e = self.error(s, a, s_next)  # ||phi(s') - f(phi(s), a)||^2
         if dones is not None:
             e = e * (~dones.bool()).to(e.dtype)  # 0 on done steps
@@ -251,6 +283,9 @@ class ICM(_Learned):
     def update(self, s, a, s_next, num_steps: int = 8, batch_size: int = 4096, generator=0,
                valid: torch.Tensor | None = None) -> dict:
         """num_steps Adam steps on (1 - w_F) L_inv + w_F L_fwd; `valid` drops pairs across resets."""
+        self._check("update", s, a, s_next)
+        if valid is not None and valid.numel() != s[..., 0].numel():
+            raise _bad_shapes("ICM.update", "valid [...], one flag per pair of s (s's leading shape)", s=s, valid=valid)
         D = s.shape[-1]
         s, a, s_next = s.reshape(-1, D), a.reshape(-1, a.shape[-1]), s_next.reshape(-1, D)
         if valid is not None:
@@ -281,6 +316,13 @@ class RND(_Learned):
         self.obs_rms = RunningMeanStd((state_dim,))
         self.return_normaliser = RewardNormaliser(gamma)
 
+    def _check(self, fn: str, s, dones=None) -> None:
+        """A ValueError unless s is [..., state_dim] and dones [...] on its leading shape."""
+        D = self.obs_rms.shape[0]
+        if s.dim() < 1 or s.shape[-1] != D or (dones is not None and dones.shape != s.shape[:-1]):
+            raise _bad_shapes(f"RND.{fn}", f"s [..., {D}] and dones [...] on its leading shape (e.g. [T, N, {D}] "
+                              "and [T, N])", s=s, dones=dones)
+
     def _sq_error(self, s: torch.Tensor) -> torch.Tensor:
         x = self.obs_rms.normalise(s, clip=self.obs_clip)  # clip((s - mean) / std, -5, 5)
         return ((self.nets["target"](x) - self.nets["predictor"](x)) ** 2).sum(-1)
@@ -288,6 +330,7 @@ class RND(_Learned):
     @torch.no_grad()
     def error(self, s) -> torch.Tensor:
         """The norm of eq. (12): ||f_tgt(s) - f_pred(s)||^2 on the normalised s; shape = leading dims."""
+        self._check("error", s)
         return self._sq_error(s)
 
     def reward(self, s, dones=None) -> torch.Tensor:
@@ -297,6 +340,7 @@ class RND(_Learned):
         by the running std of its per-env discounted sum (which this updates),
         then eta multiplies it. Without, the raw error times eta.
         """
+        self._check("reward", s, dones)
         e = self.error(s)  # ||f_tgt(s) - f_pred(s)||^2
         if dones is not None:
             e = self.return_normaliser(e, dones)  # e / std(G_int)
@@ -305,6 +349,7 @@ class RND(_Learned):
     def update(self, s, num_steps: int = 8, batch_size: int = 4096, generator=0,
                update_obs_stats: bool = True) -> dict:
         """Update the observation statistics with s, then num_steps Adam steps on the predictor."""
+        self._check("update", s)
         s = s.reshape(-1, s.shape[-1])
         if update_obs_stats:
             self.obs_rms.update(s)
@@ -341,8 +386,14 @@ class PseudoCount(_Keyed):
         self.counts = torch.zeros(2 ** self.num_bits, dtype=torch.int64)  # N(x) per code
         self.n = 0  # total number of observations
 
+    def _check(self, fn: str, s) -> None:
+        """A ValueError unless s is [..., state_dim] (an identity hash's integer states: any shape)."""
+        if self.hash_type != "identity" and (s.dim() < 1 or s.shape[-1] != self.state_dim):
+            raise _bad_shapes(f"PseudoCount.{fn}", f"s [..., {self.state_dim}]", s=s)
+
     def codes(self, s: torch.Tensor) -> torch.Tensor:
         """Hash codes of s [..., state_dim], shape = leading dims (an identity-hash s may omit the last dim)."""
+        self._check("codes", s)
         if self.counts.device != s.device:  # follow the input's device
             self.A, self.counts = self.A.to(s.device), self.counts.to(s.device)
             self.center = None if self.center is None else self.center.to(s.device)
@@ -359,18 +410,23 @@ class PseudoCount(_Keyed):
 
     def density(self, s) -> tuple[torch.Tensor, torch.Tensor]:
         """Eq. (13)'s rho(x) = N(x)/n and rho'(x) = (N(x)+1)/(n+1), float64 (rho = 0 while n = 0)."""
+        self._check("density", s)
         N = self.counts[self.codes(s)].double()
         return N / max(self.n, 1), (N + 1) / (self.n + 1)
 
     @staticmethod
     def pseudo_count_from_density(rho, rho_prime, form: str = "bellemare"):
         """Eq. (13) in floating point for any density model (cancels badly for large n)."""
+        if getattr(rho, "shape", ()) != getattr(rho_prime, "shape", ()):
+            raise _bad_shapes("PseudoCount.pseudo_count_from_density", "rho and rho_prime of one shape",
+                              rho=rho, rho_prime=rho_prime)
         if form == "bellemare":
             return rho * (1 - rho_prime) / (rho_prime - rho)  # Bellemare et al. 2016
         return rho * (1 - rho_prime) / (rho_prime * (1 - rho))  # eq. (13) as printed
 
     def pseudo_count(self, s) -> torch.Tensor:
         """Eq. (13) (per `form`) for the counting density, from integer counts (module docstring)."""
+        self._check("pseudo_count", s)
         N = self.counts[self.codes(s)].double()
         rest = self.n - N  # n - N(x)
         num = N * rest  # n(n+1) rho (1 - rho')
@@ -382,10 +438,12 @@ class PseudoCount(_Keyed):
 
     def reward(self, s) -> torch.Tensor:
         """Eq. (14): r^cnt = eta_cnt / sqrt(N_hat(s) + 1), the +1 counting the current visit."""
+        self._check("reward", s)
         return (self.eta_cnt / torch.sqrt(self.pseudo_count(s) + self.count_offset)).float()
 
     def update(self, s) -> None:
         """Add the states of s to the counts (N(x) += visits, n += number of states)."""
+        self._check("update", s)
         c = self.codes(s).reshape(-1)
         self.counts += torch.bincount(c, minlength=self.counts.numel())
         self.n += int(c.numel())
@@ -393,6 +451,9 @@ class PseudoCount(_Keyed):
 
 def combined_reward(r, r_icm=0.0, r_rnd=0.0, r_cnt=0.0):
     """Eq. (15): r~_t = r_t + r^icm_t + r^rnd_t + r^cnt_t."""
+    if any(getattr(b, "shape", ()) not in ((), getattr(r, "shape", ())) for b in (r_icm, r_rnd, r_cnt)):
+        raise _bad_shapes("combined_reward", "r [T, N] and each bonus of its shape (or a scalar)",
+                          r=r, r_icm=r_icm, r_rnd=r_rnd, r_cnt=r_cnt)
     return r + r_icm + r_rnd + r_cnt  # r~ = r + r_icm + r_rnd + r_cnt
 
 
@@ -429,6 +490,10 @@ class IMDEEM:
         Updates the reward normalisers (and seeds RND's observation statistics
         from this batch while they are empty); counts are not changed.
         """
+        if (s.dim() != 3 or s_next.shape != s.shape or a.dim() != 3 or a.shape[:2] != s.shape[:2]
+                or dones.shape != s.shape[:2]):
+            raise _bad_shapes("IMDEEM.rewards", "a rollout: s, s_next [T, N, D], a [T, N, A], dones [T, N]",
+                              s=s, a=a, s_next=s_next, dones=dones)
         zeros = torch.zeros(dones.shape, dtype=s.dtype, device=s.device)
         out = {"r_icm": zeros, "r_rnd": zeros, "r_cnt": zeros}
         if self.icm is not None:
@@ -449,6 +514,10 @@ class IMDEEM:
         from ICM training.  generator: torch.Generator or None (then seeded from
         seed and the update count, so a resumed run draws the same batches).
         """
+        if (s.dim() < 2 or s_next.shape != s.shape or a.shape[:-1] != s.shape[:-1]
+                or (dones is not None and dones.shape != s.shape[:-1])):
+            raise _bad_shapes("IMDEEM.update", "s, s_next [..., D], a [..., A], dones [...] on one leading shape "
+                              "(a rollout: [T, N])", s=s, a=a, s_next=s_next, dones=dones)
         if generator is None:
             generator = torch.Generator().manual_seed(self.seed * 1_000_003 + self.num_updates)
         self.num_updates += 1

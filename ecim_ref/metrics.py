@@ -66,6 +66,10 @@ import numpy as np
 TORQUE_LIMIT = 80.0  # N*m, ANYmal C actuator limit (anymal/anymal_c.xml forcerange)
 GRAVITY = 9.81  # m/s^2, scale for normalised base acceleration
 
+SERIES = {"reward": "[T]", "pitch": "[T]", "torques": "[T, 12]", "joint_vel": "[T, 12]", "joint_acc": "[T, 12]",
+          "base_ang_vel": "[T, 3]", "base_lin_acc": "[T, 3]"}
+"""The time series summarize_episode reads, and the shape of each (optional env axes before the last)."""
+
 # Paper table row -> summarize_episode key placed beside the paper's value.
 PAPER_COMPARABLE = {
     "Pitch RMS": "pitch_rms",
@@ -74,32 +78,32 @@ PAPER_COMPARABLE = {
 }
 
 
-def _arr(x) -> np.ndarray:
+def _arr(x, fn: str = "metrics", expected: str = "[T, ...]", ndim: int = 1, last: int | None = None) -> np.ndarray:
+    """x as float64, or a ValueError naming the shape `fn` expects: at least `ndim` axes, the time
+    axis first, and `last` components on the last axis where given."""
     a = np.asarray(x, dtype=np.float64)
-    if a.ndim == 0:
-        raise ValueError("expected an array with a leading time axis")
+    if a.ndim < max(ndim, 1) or (last is not None and a.shape[-1] != last):
+        raise ValueError(f"{fn}: expected {expected}; got shape {a.shape}")
     return a
 
 
 def episode_reward(rewards) -> np.ndarray | float:
     """Episode reward, eq. (17): R = sum_{t=1}^{T} r_t over the time axis."""
-    r = _arr(rewards)
+    r = _arr(rewards, "episode_reward", "rewards [T, ...]")
     return r.sum(axis=0)  # R = sum_t r_t
 
 
 def angular_velocity_loss(omega) -> np.ndarray | float:
     """Angular-velocity loss L_ang-xy, eq. (19), of base angular velocities
     omega [T, ..., 3] laid out as eq. (18): (w_x roll, w_y pitch, w_z yaw)."""
-    w = _arr(omega)
-    if w.shape[-1] != 3:
-        raise ValueError("omega must have 3 components on the last axis")
+    w = _arr(omega, "angular_velocity_loss", "omega [T, ..., 3] (w_x, w_y, w_z)", ndim=2, last=3)
     return (w[..., 0] ** 2 + w[..., 1] ** 2).sum(axis=0)  # sum_t w_x^2 + w_y^2
 
 
 def joint_acceleration(qdot, dt: float) -> np.ndarray:
     """Joint acceleration by finite difference, eq. (20), of joint velocities
     qdot [T, ..., J]; returns [T-1, ..., J] (a_t needs qdot_{t-1})."""
-    v = _arr(qdot)
+    v = _arr(qdot, "joint_acceleration", "qdot [T, ..., J]", ndim=2)
     if dt <= 0:
         raise ValueError("dt must be positive")
     return (v[1:] - v[:-1]) / dt  # a_t = (qdot_t - qdot_{t-1}) / dt
@@ -108,7 +112,7 @@ def joint_acceleration(qdot, dt: float) -> np.ndarray:
 def base_acceleration(v, dt: float) -> np.ndarray:
     """The base's kinematic linear acceleration that eq. (24) takes the RMS of, by finite
     difference of its world-frame velocities v [T, ..., 3]; returns [T-1, ..., 3]."""
-    x = _arr(v)
+    x = _arr(v, "base_acceleration", "v [T, ..., 3]", ndim=2, last=3)
     if dt <= 0:
         raise ValueError("dt must be positive")
     return (x[1:] - x[:-1]) / dt  # a_t = (v_t - v_{t-1}) / dt
@@ -122,26 +126,26 @@ def _rms_over_time_and_components(x: np.ndarray) -> np.ndarray | float:
 def joint_acc_rms(acc) -> np.ndarray | float:
     """RMS of joint accelerations [T, ..., J] over time and joints (eq. (20)
     accelerations, aggregated like eq. (25); the paper gives no formula)."""
-    a = _arr(acc)
+    a = _arr(acc, "joint_acc_rms", "acc [T, ..., J]", ndim=2)
     return _rms_over_time_and_components(a)  # sqrt(1/(T J) sum a_tj^2)
 
 
 def torque_rms(tau) -> np.ndarray | float:
     """Torque RMS, eq. (25), of joint torques tau [T, ..., J] (eq. (21))."""
-    t = _arr(tau)
+    t = _arr(tau, "torque_rms", "tau [T, ..., J]", ndim=2)
     return _rms_over_time_and_components(t)  # sqrt(1/(T J) sum tau_tj^2)
 
 
 def pitch_rms(theta) -> np.ndarray | float:
     """Pitch RMS, eq. (23), of base pitch angles theta [T, ...] (rad)."""
-    th = _arr(theta)
+    th = _arr(theta, "pitch_rms", "theta [T, ...]")
     return np.sqrt(np.mean(th ** 2, axis=0))  # sqrt(1/T sum_t theta_t^2)
 
 
 def acc_rms(a) -> np.ndarray | float:
     """Acc RMS, eq. (24), of base linear accelerations a [T, ..., 3]; a_t is
     the kinematic acceleration (subtract gravity from IMU specific force)."""
-    x = _arr(a)
+    x = _arr(a, "acc_rms", "a [T, ..., 3]", ndim=2, last=3)
     sq_norm = np.sum(x ** 2, axis=-1)  # ||a_t||^2
     return np.sqrt(np.mean(sq_norm, axis=0))  # sqrt(1/T sum_t ||a_t||^2)
 
@@ -149,13 +153,13 @@ def acc_rms(a) -> np.ndarray | float:
 def normalised_torque(tau, limit: float = TORQUE_LIMIT) -> np.ndarray:
     """Torques as a fraction of the actuator limit (default 80 N*m): the scale
     we put beside the paper's Torque RMS (eq. (25)) values."""
-    return _arr(tau) / float(limit)  # tau / tau_max
+    return _arr(tau, "normalised_torque", "tau [T, ..., J]") / float(limit)  # tau / tau_max
 
 
 def normalised_acc(a, g: float = GRAVITY) -> np.ndarray:
     """Base linear acceleration in units of g, beside the paper's Acc RMS
     (eq. (24)) values."""
-    return _arr(a) / float(g)  # a / g
+    return _arr(a, "normalised_acc", "a [T, ..., 3]") / float(g)  # a / g
 
 
 def steps_to_r_star(returns, r_star: float, K: int = 1, x=None, never=None):
@@ -166,12 +170,12 @@ def steps_to_r_star(returns, r_star: float, K: int = 1, x=None, never=None):
     """
     r = np.asarray(returns, dtype=np.float64)
     if r.ndim != 1:
-        raise ValueError("returns must be a 1-D sequence R_1..R_n")
+        raise ValueError(f"steps_to_r_star: expected returns [n], the sequence R_1..R_n; got shape {r.shape}")
     K = int(K)
     if K < 1:
         raise ValueError("K must be >= 1")
     if x is not None and len(x) != len(r):
-        raise ValueError("x must have one entry per return")
+        raise ValueError(f"steps_to_r_star: expected x [{len(r)}], one entry per return; got {len(x)} entries")
     if len(r) < K:
         return never
     windows = np.lib.stride_tricks.sliding_window_view(r, K)
@@ -205,7 +209,8 @@ def attribution_gain(M_full, M_minus, axis: int = 0) -> np.ndarray | float:
     f = np.asarray(M_full, dtype=np.float64)
     m = np.asarray(M_minus, dtype=np.float64)
     if f.shape != m.shape:
-        raise ValueError("M_full and M_minus must have the same shape")
+        raise ValueError(f"attribution_gain: expected M_full and M_minus of one shape, [E, ...]; got {f.shape} and "
+                         f"{m.shape}")
     return np.mean(f - m, axis=axis)  # (1/E) sum_e (M_full,e - M_minus,e)
 
 
@@ -213,6 +218,8 @@ def cross_terrain_std(values, ddof: int = 0, axis: int = 0) -> np.ndarray | floa
     """Std of a metric over environments (Table 9).  ddof=0 (population std)
     reproduces Table 9 from Tables 3-7; ddof=1 does not."""
     v = np.asarray(values, dtype=np.float64)
+    if v.ndim == 0:
+        raise ValueError(f"cross_terrain_std: expected values [E, ...], one per environment; got shape {v.shape}")
     return np.std(v, axis=axis, ddof=ddof)  # sqrt(1/(E-ddof) sum (M_e - mean)^2)
 
 
@@ -229,6 +236,10 @@ def summarize_episode(info_arrays: dict, dt: float, torque_limit: float = TORQUE
     acc_rms_si (m/s^2), acc_rms_norm (g), torque_rms_si (N*m),
     torque_rms_norm (fraction of the limit), joint_acc_rms_si (rad/s^2).
     """
+    for key, expected in SERIES.items():
+        v = info_arrays.get(key)
+        if v is not None and np.ndim(v) < expected.count(",") + 1:
+            raise ValueError(f"summarize_episode: expected {key} {expected} (time axis first); got shape {np.shape(v)}")
     out: dict = {}
     for key in ("reward", "torques", "base_ang_vel", "pitch", "joint_vel"):
         if key in info_arrays:

@@ -72,17 +72,28 @@ from torch import nn
 LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
 
 
+def _bad_shapes(fn: str, expected: str, **given) -> ValueError:
+    """The error of `fn` given tensors of the wrong shapes: the shapes it expects, and those it got."""
+    got = ", ".join(f"{k} {tuple(getattr(v, 'shape', ()))}" for k, v in given.items())
+    return ValueError(f"{fn}: expected {expected}; got {got}")
+
+
 # ----------------------------------------------------------------------------
 # Gaussian policy helpers (diagonal Gaussian, summed over action dimensions)
 # ----------------------------------------------------------------------------
 def gaussian_log_prob(mean, std, actions):
     """log pi(a|s) of a diagonal Gaussian, summed over the last dim -> [B]."""
+    if mean.dim() < 1 or actions.shape != mean.shape or std.shape[-1:] != mean.shape[-1:]:
+        raise _bad_shapes("gaussian_log_prob", "mean [B, A], std [A] or [B, A], actions [B, A]",
+                          mean=mean, std=std, actions=actions)
     z = (actions - mean) / std
     return (-0.5 * z.pow(2) - torch.log(std) - LOG_SQRT_2PI).sum(-1)  # sum_i -z_i^2/2 - log s_i - log sqrt(2 pi)
 
 
 def gaussian_entropy(std, batch_shape):
     """Per-sample entropy H = sum_i (1/2 + log sqrt(2 pi) + log s_i); shape batch_shape."""
+    if std.dim() < 1:
+        raise _bad_shapes("gaussian_entropy", "std [A]", std=std)
     if isinstance(batch_shape, int):
         batch_shape = (batch_shape,)
     h = (0.5 + LOG_SQRT_2PI + torch.log(std)).sum(-1)  # H(N(mu, s^2)) = 1/2 log(2 pi e s^2)
@@ -91,6 +102,10 @@ def gaussian_entropy(std, batch_shape):
 
 def gaussian_kl(mu_old, std_old, mu_new, std_new):
     """KL(old || new) of diagonal Gaussians, per sample, summed over dims."""
+    if (mu_old.dim() < 1 or mu_new.shape != mu_old.shape or std_old.shape[-1:] != mu_old.shape[-1:]
+            or std_new.shape[-1:] != mu_old.shape[-1:]):
+        raise _bad_shapes("gaussian_kl", "mu_old, mu_new [B, A], std_old, std_new [A] or [B, A]",
+                          mu_old=mu_old, std_old=std_old, mu_new=mu_new, std_new=std_new)
     kl = (torch.log(std_new / std_old)
           + (std_old.pow(2) + (mu_old - mu_new).pow(2)) / (2.0 * std_new.pow(2))
           - 0.5)  # log(s1/s0) + (s0^2 + (m0 - m1)^2) / (2 s1^2) - 1/2
@@ -119,8 +134,14 @@ class ActorCritic(nn.Module):
         self.critic = _mlp(obs_dim, critic_hidden, 1)
         self.log_std = nn.Parameter(torch.full((act_dim,), math.log(init_std)))
 
+    def _check_obs(self, fn: str, obs) -> None:
+        """A ValueError unless obs is [..., obs_dim] (one observation per row)."""
+        if obs.dim() < 1 or obs.shape[-1] != self.actor[0].in_features:
+            raise _bad_shapes(f"ActorCritic.{fn}", f"obs [B, {self.actor[0].in_features}]", obs=obs)
+
     def policy_mean(self, obs):
         """mu_theta(s), [B, act_dim]."""
+        self._check_obs("policy_mean", obs)
         return self.actor(obs)
 
     @property
@@ -130,6 +151,7 @@ class ActorCritic(nn.Module):
 
     def value(self, obs):
         """V(s), [B]."""
+        self._check_obs("value", obs)
         return self.critic(obs).squeeze(-1)
 
     @torch.no_grad()
@@ -140,6 +162,7 @@ class ActorCritic(nn.Module):
         device, so one seed gives the same actions on CPU and GPU.
         Returns (action, log_prob [B], value [B], mean [B, A]).
         """
+        self._check_obs("act", obs)
         mean = self.policy_mean(obs)
         std = self.std
         eps = torch.randn(mean.shape, generator=generator, device=generator.device,
@@ -149,6 +172,10 @@ class ActorCritic(nn.Module):
 
     def evaluate(self, obs, actions):
         """(log_prob [B], entropy [B], value [B], mean [B, A]), with grad."""
+        self._check_obs("evaluate", obs)
+        if actions.shape != (*obs.shape[:-1], self.log_std.shape[0]):
+            raise _bad_shapes("ActorCritic.evaluate", f"obs [B, {self.actor[0].in_features}], "
+                              f"actions [B, {self.log_std.shape[0]}]", obs=obs, actions=actions)
         mean = self.policy_mean(obs)
         std = self.std
         return (gaussian_log_prob(mean, std, actions),
@@ -158,6 +185,7 @@ class ActorCritic(nn.Module):
     @torch.no_grad()
     def act_inference(self, obs):
         """Deterministic action: the mean mu_theta(s)."""
+        self._check_obs("act_inference", obs)
         return self.policy_mean(obs)
 
 
@@ -171,6 +199,9 @@ def bootstrap_timeouts(rewards, timeouts, terminal_values, gamma):
     the cut removed is replaced by the critic's estimate V(s_T) of the true
     (pre-reset) next state. The step stays ``done`` for GAE. [T, N].
     """
+    if timeouts.shape != rewards.shape or terminal_values.shape != rewards.shape:
+        raise _bad_shapes("bootstrap_timeouts", "rewards, timeouts, terminal_values all [T, N]",
+                          rewards=rewards, timeouts=timeouts, terminal_values=terminal_values)
     return rewards + gamma * terminal_values * timeouts.to(rewards.dtype)  # r_t + gamma V(s_T) 1[timeout]
 
 
@@ -181,6 +212,10 @@ def compute_gae(rewards, values, dones, last_values, gamma=0.99, lam=0.95):
     step t, by termination or time-out); last_values: V(s_T) of the state
     after the last step, [N]. Returns (advantages, returns), both [T, N].
     """
+    if (rewards.dim() != 2 or values.shape != rewards.shape or dones.shape != rewards.shape
+            or last_values.shape != rewards.shape[1:]):
+        raise _bad_shapes("compute_gae", "rewards, values, dones [T, N], last_values [N]",
+                          rewards=rewards, values=values, dones=dones, last_values=last_values)
     T = rewards.shape[0]
     not_done = 1.0 - dones.to(rewards.dtype)
     advantages = torch.zeros_like(rewards)
@@ -200,6 +235,9 @@ def compute_gae(rewards, values, dones, last_values, gamma=0.99, lam=0.95):
 # ----------------------------------------------------------------------------
 def importance_ratio(log_prob, old_log_prob):
     """The importance-sampling ratio of eq. (1), from log-probabilities."""
+    if old_log_prob.shape != log_prob.shape:
+        raise _bad_shapes("importance_ratio", "log_prob and old_log_prob of one shape, [B]",
+                          log_prob=log_prob, old_log_prob=old_log_prob)
     return torch.exp(log_prob - old_log_prob)  # eq. (1): r_t = pi_theta / pi_old = exp(log pi - log pi_old)
 
 
@@ -208,6 +246,8 @@ def surrogate_loss(r_t, advantages, clip_param=0.2):
 
     Returns -mean(min(r A_hat, clip(r, 1-epsilon, 1+epsilon) A_hat)).
     """
+    if advantages.shape != r_t.shape:
+        raise _bad_shapes("surrogate_loss", "r_t and advantages of one shape, [B]", r_t=r_t, advantages=advantages)
     epsilon = clip_param
     A_hat = advantages
     L_clip = torch.min(r_t * A_hat, torch.clamp(r_t, 1.0 - epsilon, 1.0 + epsilon) * A_hat)  # eq. (2)
@@ -220,6 +260,9 @@ def value_loss(values, old_values, returns, clip_param=0.2, clipped=True):
     clipped: mean(max((V - R)^2, (V_old + clip(V - V_old, -epsilon, epsilon) - R)^2));
     else the plain eq. (3): mean((V - R)^2).
     """
+    if old_values.shape != values.shape or returns.shape != values.shape:
+        raise _bad_shapes("value_loss", "values, old_values, returns of one shape, [B]",
+                          values=values, old_values=old_values, returns=returns)
     unclipped = (values - returns).pow(2)  # eq. (3): (V_theta(s_t) - V_target)^2
     if not clipped:
         return unclipped.mean()
@@ -229,6 +272,8 @@ def value_loss(values, old_values, returns, clip_param=0.2, clipped=True):
 
 def ppo_loss(surrogate, value_loss, c1=1.0):
     """Eq. (4), L^PPO = L^CLIP + c1 L^VF, with ``surrogate`` already the loss -L^CLIP."""
+    if torch.as_tensor(surrogate).dim() or torch.as_tensor(value_loss).dim():
+        raise _bad_shapes("ppo_loss", "two scalars, shape ()", surrogate=surrogate, value_loss=value_loss)
     return surrogate + c1 * value_loss  # eq. (4) in loss-to-minimise sign: -L^CLIP + c1 L^VF
 
 
@@ -243,6 +288,8 @@ def adaptive_lr(lr, kl, desired_kl=0.01, lr_min=1e-5, lr_max=1e-2):
 
 def explained_variance(values, returns):
     """1 - Var[R - V] / Var[R]; nan when Var[R] = 0."""
+    if values.shape != returns.shape:
+        raise _bad_shapes("explained_variance", "values and returns of one shape", values=values, returns=returns)
     var_r = returns.float().var()
     if var_r.item() == 0.0:
         return float("nan")
@@ -276,7 +323,11 @@ class RolloutStorage:
         self.returns_ready = False
 
     def add(self, obs, next_obs, actions, log_probs, values, rewards, dones, timeouts, means):
-        """Write one transition of all envs at the current step."""
+        """Write one transition of all envs at the current step: obs, next_obs [N, obs_dim], actions,
+        means [N, act_dim], the rest [N]."""
+        for name, x in zip(self.FIELDS, (obs, next_obs, actions, log_probs, values, rewards, dones, timeouts, means)):
+            if torch.as_tensor(x).numel() != getattr(self, name)[0].numel():
+                raise _bad_shapes("RolloutStorage.add", f"{name} {list(getattr(self, name).shape[1:])}", **{name: x})
         if self.step >= self.num_steps:
             raise RuntimeError(f"RolloutStorage is full ({self.num_steps} steps); call clear() first")
         for name, x in zip(self.FIELDS, (obs, next_obs, actions, log_probs, values,
@@ -299,6 +350,10 @@ class RolloutStorage:
         Stored rewards are left raw; the bootstrapped ones go to
         ``self.bootstrapped_rewards``.
         """
+        T, N = self.num_steps, self.num_envs
+        if last_values.numel() != N or (terminal_values is not None and terminal_values.shape != (T, N)):
+            raise _bad_shapes("RolloutStorage.compute_returns", f"last_values [{N}], terminal_values [{T}, {N}] or "
+                              "None", last_values=last_values, terminal_values=terminal_values)
         if self.step != self.num_steps:
             raise RuntimeError(f"RolloutStorage holds {self.step}/{self.num_steps} steps")
         if terminal_values is None:
@@ -342,6 +397,8 @@ def entropy_bonus_loss(L_ppo, entropy, entropy_coef, actor_critic=None, batch=No
     The default ``loss_fn`` of `ppo_update`; ECIM passes its eq. (16) instead
     (in ecim_ref: ecim.Objective.loss). Returns (loss, dict of extra logged floats).
     """
+    if torch.as_tensor(L_ppo).dim() or entropy.dim() < 1:
+        raise _bad_shapes("entropy_bonus_loss", "L_ppo a scalar, shape (), entropy [B]", L_ppo=L_ppo, entropy=entropy)
     return L_ppo - entropy_coef * entropy.mean(), {}  # L^PPO - c_ent E[H]
 
 
@@ -369,6 +426,10 @@ def ppo_update(actor_critic, optimizer, storage, hp, *, generator, entropy_coef,
     carries the returned lr to the next call). Returns (stats, new_lr), stats
     being means over minibatches (learning_rate: the final one).
     """
+    D, A = actor_critic.actor[0].in_features, actor_critic.log_std.shape[0]
+    if storage.obs.shape[-1] != D or storage.actions.shape[-1] != A:
+        raise _bad_shapes("ppo_update", f"storage of obs [T, N, {D}] and actions [T, N, {A}], the actor's",
+                          obs=storage.obs, actions=storage.actions)
     c1, clip_param, schedule, desired_kl = hp.value_loss_coef, hp.clip_param, hp.schedule, hp.desired_kl
     lr = float(learning_rate)
     for group in optimizer.param_groups:

@@ -72,6 +72,12 @@ __all__ = ["temporal_loss", "spatial_loss", "smoothness_loss", "MCRF"]
 PolicyMean = Callable[[torch.Tensor], torch.Tensor]
 
 
+def _bad_shapes(fn: str, expected: str, **given) -> ValueError:
+    """The error of `fn` given tensors of the wrong shapes: the shapes it expects, and those it got."""
+    got = ", ".join(f"{k} {tuple(getattr(v, 'shape', ()))}" for k, v in given.items())
+    return ValueError(f"{fn}: expected {expected}; got {got}")
+
+
 def _as_generator(generator: torch.Generator | int) -> torch.Generator:
     if isinstance(generator, torch.Generator):
         return generator
@@ -94,6 +100,11 @@ def temporal_loss(policy_mean: PolicyMean, obs: torch.Tensor, next_obs: torch.Te
     precomputed mu(obs) (shared with eq. (9)).  Returns a scalar; 0 (with the
     graph to the policy intact) if no pair is valid.
     """
+    B = obs.shape[0] if obs.dim() == 2 else -1
+    if (B < 0 or next_obs.shape != obs.shape or (pair_valid is not None and pair_valid.numel() != B)
+            or (mu_s is not None and mu_s.shape[:1] != obs.shape[:1])):
+        raise _bad_shapes("temporal_loss", "obs, next_obs [B, obs_dim], pair_valid [B] or None, mu_s [B, A] or None",
+                          obs=obs, next_obs=next_obs, pair_valid=pair_valid, mu_s=mu_s)
     if mu_s is None:
         mu_s = policy_mean(obs)
     mu_next = policy_mean(next_obs)
@@ -112,6 +123,8 @@ def spatial_loss(policy_mean: PolicyMean, obs: torch.Tensor, sigma: float,
     generator's device and moved to obs.device, so results do not depend on
     the global RNG.  sigma is in the (scaled) observation units the policy sees.
     """
+    if obs.dim() != 2 or (mu_s is not None and mu_s.shape[:1] != obs.shape[:1]):
+        raise _bad_shapes("spatial_loss", "obs [B, obs_dim], mu_s [B, A] or None", obs=obs, mu_s=mu_s)
     g = _as_generator(generator)
     eps = torch.randn(obs.shape, generator=g, device=g.device, dtype=obs.dtype).to(obs.device)
     s_prime = obs + sigma * eps  # s' ~ N(s, sigma^2 I)
@@ -122,6 +135,8 @@ def spatial_loss(policy_mean: PolicyMean, obs: torch.Tensor, sigma: float,
 
 def smoothness_loss(L_T: torch.Tensor, L_S: torch.Tensor, lambda_T: float, lambda_S: float) -> torch.Tensor:
     """Eq. (10): L_smooth = lambda_T * L_T + lambda_S * L_S."""
+    if torch.as_tensor(L_T).dim() or torch.as_tensor(L_S).dim():
+        raise _bad_shapes("smoothness_loss", "L_T and L_S scalars, shape ()", L_T=L_T, L_S=L_S)
     return lambda_T * L_T + lambda_S * L_S  # lambda_T L_T + lambda_S L_S
 
 
@@ -154,6 +169,9 @@ class MCRF:
         "policy_mean" entry of the batch (mu(s_t) with its graph, from the PPO
         pass) is reused instead of evaluating mu(s_t) again.
         """
+        obs, next_obs = batch["obs"], batch["next_obs"]
+        if obs.dim() != 2 or next_obs.shape != obs.shape:
+            raise _bad_shapes("MCRF", 'batch["obs"], batch["next_obs"] [B, obs_dim]', obs=obs, next_obs=next_obs)
         k = max(1, int(round(self.subsample * batch["obs"].shape[0])))
         obs, next_obs = batch["obs"][:k], batch["next_obs"][:k]
         valid = batch.get("pair_valid")

@@ -82,6 +82,21 @@ STONE_DEPTH = 1.0         # m below the stones
 BASE = 1.0                # m, thickness of the hfield's solid base below its lowest point
 
 
+def _bad_shapes(fn: str, expected: str, **given) -> ValueError:
+    """The error of `fn` given arrays of the wrong shapes: the shapes it expects, and those it got."""
+    got = ", ".join(f"{k} {tuple(np.shape(v))}" for k, v in given.items())
+    return ValueError(f"{fn}: expected {expected}; got {got}")
+
+
+def _broadcast(a: tuple, b: tuple) -> bool:
+    """Whether numpy (and torch) broadcast shapes a and b together."""
+    try:
+        np.broadcast_shapes(tuple(a), tuple(b))
+        return True
+    except ValueError:
+        return False
+
+
 def riser(d: float) -> float:
     return 0.05 + 0.18 * d
 
@@ -181,6 +196,9 @@ class Terrain:
 
     def height_at(self, x, y) -> np.ndarray:
         """Height of MuJoCo's surface at world (x, y); the edge height outside the grid."""
+        if not _broadcast(np.shape(x), np.shape(y)):
+            raise _bad_shapes("Terrain.height_at", "x and y of one shape, e.g. [N] (or shapes that broadcast)",
+                              x=x, y=y)
         x, y = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
         nx, ny = self.heights.shape
         gx = np.clip((x + self.border) / self.horizontal_scale, 0, nx - 1)
@@ -223,6 +241,9 @@ class Terrain:
         into two planar triangles), looked up from a table of the triangles'
         planes: one gather of the point's triangle instead of four corners.
         """
+        if not _broadcast(x.shape, y.shape):
+            raise _bad_shapes("Terrain.height_at_torch", "x and y of one shape, e.g. [N, points] (or shapes that "
+                              "broadcast)", x=x, y=y)
         key = (x.device, x.dtype)
         if key not in self._torch_planes:
             self._torch_planes[key] = torch.as_tensor(self._triangle_planes, dtype=x.dtype, device=x.device)
@@ -241,6 +262,8 @@ class Terrain:
 
     def tile_of(self, x, y) -> tuple[np.ndarray, np.ndarray]:
         """(row, col) of the tile under world (x, y), clipped to the grid of tiles."""
+        if not _broadcast(np.shape(x), np.shape(y)):
+            raise _bad_shapes("Terrain.tile_of", "x and y of one shape, e.g. [N] (or shapes that broadcast)", x=x, y=y)
         rows, cols = self.origins.shape[:2]
         r = np.floor(np.asarray(x, float) / self.tile_size).astype(np.int64)
         c = np.floor(np.asarray(y, float) / self.tile_size).astype(np.int64)
@@ -317,7 +340,8 @@ def make_terrain(name: str, num_rows: int = 10, num_cols: int = 4, tile_size: fl
         difficulties = np.arange(num_rows) / num_rows
     difficulties = np.array(difficulties, float)
     if difficulties.shape != (num_rows,) or not np.all((difficulties >= 0) & (difficulties <= 1)):
-        raise ValueError(f"difficulties must be {num_rows} values in [0, 1]")
+        raise ValueError(f"make_terrain: difficulties must be {num_rows} values in [0, 1], shape [{num_rows}]; "
+                         f"got shape {tuple(difficulties.shape)}")
     heights = np.zeros((num_rows * n + 2 * nb + 1, num_cols * n + 2 * nb + 1))
     origins = np.zeros((num_rows, num_cols, 3))
     for r in range(num_rows):

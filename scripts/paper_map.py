@@ -4,9 +4,10 @@
     python scripts/paper_map.py --check    # write nothing; exit 1 naming each stale or unknown entry
 
 An entry is a Markdown link [`ecim_ref/path.py:name`, line N](ecim_ref/path.py#LN): `name` a
-function, class or module-level constant of the file, or Class.method. Its line is where the name is defined (`def`, `class` or the assignment), found in
-the file's syntax tree; so a reader beside the paper can open the file at that line, and code
-moved by an edit moves the line here with one command. A name the file does not define is an
+function, class or module-level constant of the file, or Class.method. Its line is where the name
+is defined (`def`, `class` or the assignment), found in the file's syntax tree; so a reader beside
+the paper can open the file at that line, and code moved by an edit moves the line here with one
+command. A name the file does not define is an
 error, never guessed.
 """
 from __future__ import annotations

@@ -35,7 +35,8 @@ def test_every_line_in_the_map_is_where_its_function_starts():
 
 def test_the_map_finds_a_moved_function_and_refuses_a_missing_one(tmp_path):
     (tmp_path / "ecim_ref").mkdir()
-    (tmp_path / "ecim_ref" / "m.py").write_text("X = 1\n\n\nclass A:\n    def f(self):\n        pass\n\n\ndef g():\n    pass\n")
+    (tmp_path / "ecim_ref" / "m.py").write_text(
+        "X = 1\n\n\nclass A:\n    def f(self):\n        pass\n\n\ndef g():\n    pass\n")
     m = "ecim_ref/m.py"
     text = (f"[`{m}:A.f`, line 1]({m}#L1) [`{m}:g`, line 9]({m}#L9) [`{m}:X`, line 3]({m}#L3) "
             f"[`{m}:h`, line 2]({m}#L2) [`ecim_ref/n.py:g`, line 9]({m}#L9)")
