@@ -92,7 +92,7 @@ def machine() -> dict:
     has them; one "AMD EPYC" model name covers several generations), torch's CPU level (`torch_cpu`:
     the vector instructions its kernels use, e.g. AVX2 or AVX512) and the library versions a run's
     bits depend on: the same commit and seed give the same bits only on the same CPU type and
-    library builds (README, Determinism)."""
+    library builds (docs/determinism.md)."""
     import mujoco
     import numpy as np
     import torch

@@ -11,7 +11,7 @@ One iteration, as data:
     objective.after_update(storage)         train ICM / RND, update counts
     one row of metrics.csv (deterministic) and one of timing.csv (wall clock)
 
-Determinism (README, Determinism): one root seed; the env, policy sampling,
+Determinism (docs/determinism.md): one root seed; the env, policy sampling,
 minibatch shuffles and the objective's own randomness each draw from their
 own generator derived from it; torch's thread count is fixed. Checkpoints hold
 every RNG state, the whole simulation state and the log position, so an

@@ -7,7 +7,7 @@ First, the contacts of a 3 cm sphere resting 2 s on a flat height field and on a
 Two installs step the same physics where their fingerprints are equal. On 2026-12-19 (2-core AMD
 EPYC, torch AVX512) MuJoCo 4.1.0 and 4.2.0 gave equal fingerprints on flat (a plane) and different
 ones on every height-field terrain, and the sphere on the height field 6 contacts under 4.1.0, 1
-(as on the plane) under 4.2.0 (README, Determinism).
+(as on the plane) under 4.2.0 (docs/determinism.md).
 """
 import argparse
 import hashlib

@@ -3,7 +3,7 @@
 `tests/test_golden.py` trains the same runs afresh and compares them with the
 files here, to a tolerance tight enough to catch a changed formula and loose
 enough for another x86 CPU. The physics depends on MuJoCo's build (a height
-field's contacts differ between 4.1.0 and 4.2.0; README, Determinism), so
+field's contacts differ between 4.1.0 and 4.2.0; docs/determinism.md), so
 `build.json` here names the MuJoCo version the files were made with. A
 deliberate change of the numbers regenerates them with one command (and the
 commit says why):

@@ -301,7 +301,7 @@ def test_height_at_torch_is_the_same_surface_as_height_at(name):
 def test_a_foot_on_a_flat_height_field_touches_as_on_the_plane():
     """Every terrain but flat is a height field, so its contact must be the plane's: MuJoCo 4.2.0 (the
     pinned build) gives a resting sphere one contact of the plane's depth; 4.1.0 gave it 6 shallower
-    ones, a stiffer ground (README, Determinism)."""
+    ones, a stiffer ground (docs/determinism.md)."""
     import importlib.util
     spec = importlib.util.spec_from_file_location("physics_fingerprint", ROOT / "scripts" / "physics_fingerprint.py")
     pf = importlib.util.module_from_spec(spec)
