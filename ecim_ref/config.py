@@ -258,6 +258,10 @@ class ECIMConfig:
     """learning rate of the ICM and RND networks."""
     intrinsic_epochs: AtLeastOne = 1
     """passes over the rollout to train ICM and RND per iteration."""
+    reward_outlier_sigma: NonNegative = 5.0
+    """the ICM and RND reward normalisers winsorise each raw error at mean + k std, and each discounted sum at
+    mean +- k std, of their running statistics (intrinsic.RewardNormaliser); 0: Burda's as published (the first
+    search's runs, whose r_icm a robot falling off the height field silenced; a config.json without it means 0)."""
 
 
 @dataclass
@@ -315,6 +319,10 @@ every plan take, as `--set` settings: its reward scales (orientation -5, torques
 commands (no heading command, resampled every 4 s, yaw rate +-1.5 rad/s) and foot friction range [0, 1.5]. Its
 128-64-32 network is the evidence set's for every terrain; the height scan stays in the observation (constant on
 flat: one observation layout for every terrain); PAPER_NOTES.md, "The plant"."""
+
+FIRST_SEARCH = ("ecim.reward_outlier_sigma=0",)
+"""`--set` settings that keep the evidence set's runs what they were: ECIM with the weights of the first grid
+search (200 iterations on flat ground, one seed a point, on the plant before) and Burda's plain normaliser."""
 
 EVAL_OFF = dict(curriculum=False, add_noise=False, push_robots=False, randomize_friction=False,
                 randomize_base_mass=False, randomize_reset=False)

@@ -41,7 +41,7 @@ from .config import ECIMConfig, PPOConfig
 from .entropy import AdaptiveEntropy, DiscountedReturnTracker, entropy_term, r_max_from_step_bound
 from .intrinsic import IMDEEM, combined_reward
 from .smooth import MCRF
-from .ppo import entropy_bonus_loss
+from .ppo import compute_gae, entropy_bonus_loss
 from .task import obs_indices
 
 PROPRIO_PARTS = ("lin_vel", "ang_vel", "gravity", "dof_pos", "dof_vel")
@@ -62,6 +62,43 @@ def total_loss(L_ppo: torch.Tensor, L_smooth: torch.Tensor, entropy: torch.Tenso
     return L_ppo + L_smooth + entropy_term(beta_t, entropy)  # eq. (16)
 
 
+def grad_norm_ratio(numerator: torch.Tensor, denominator: torch.Tensor, params) -> float:
+    """||d numerator / d params|| / ||d denominator / d params||, both norms over all of `params`; the
+    graph is kept and no .grad is touched, so the minibatch's own backward pass is unchanged."""
+    params = [p for p in params if p.requires_grad]
+
+    def norm(loss):
+        grads = torch.autograd.grad(loss, params, retain_graph=True, allow_unused=True)
+        return torch.sqrt(sum((g.double() ** 2).sum() for g in grads if g is not None) + 0.0)
+
+    den = float(norm(denominator))
+    return float(norm(numerator)) / den if den > 0 else float("nan")
+
+
+def intrinsic_shares(r_int: torch.Tensor, r_total: torch.Tensor) -> dict:
+    """How much of a rollout's reward is intrinsic: int_return_share = sum r_int / sum r~ (the share of the
+    rollout's total return, eq. (15)'s r~ = r + r_int) and int_ext_ratio = sum r_int / sum r (against the
+    task's), both over every step and robot of the rollout."""
+    s_int, s_tot = float(r_int.double().sum()), float(r_total.double().sum())
+    s_ext = s_tot - s_int
+    return {"int_return_share": s_int / s_tot if s_tot else float("nan"),
+            "int_ext_ratio": s_int / s_ext if s_ext else float("nan")}
+
+
+def advantage_variance_share(r_int: torch.Tensor, rewards: torch.Tensor, values: torch.Tensor,
+                             dones: torch.Tensor, last_values: torch.Tensor, gamma: float, lam: float) -> float:
+    """Var(A_int) / Var(A): the intrinsic rewards' share of the variance of the GAE advantages PPO sees.
+
+    GAE is linear in the rewards for fixed values, so A(r~) = A(r) + A_int with A_int the GAE of r_int
+    alone with every value 0 (the value terms belong to A(r)): A_int_t = r_int_t + gamma lam (1 - d_t)
+    A_int_{t+1}. `rewards` are the rollout's (time-out bootstrapped) r~, all [T, N]."""
+    zero = torch.zeros_like(last_values)
+    A_int, _ = compute_gae(r_int, torch.zeros_like(values), dones, zero, gamma, lam)
+    A, _ = compute_gae(rewards, values, dones, last_values, gamma, lam)
+    var = float(A.double().var())
+    return float(A_int.double().var()) / var if var > 0 else float("nan")
+
+
 def r_max_for(env, gamma: float) -> float:
     """R_max of eq. (6) from the environment's positive reward scales (see module doc)."""
     r_step = sum(max(env.reward_scales.get(k, 0.0), 0.0) for k in ("tracking_lin_vel", "tracking_ang_vel"))
@@ -76,6 +113,7 @@ class Objective:
         self.cfg, self.ppo_cfg = cfg, ppo_cfg
         self.generator = torch.Generator(device=device).manual_seed(seed)
         self.aecpom = self.mcrf = self.imdeem = None
+        self.r_int, self.grad_ratio, self.measure_grad = None, None, False
         self.tracker = DiscountedReturnTracker(num_envs, ppo_cfg.gamma)
         if cfg is None:
             return
@@ -91,7 +129,8 @@ class Objective:
                 torch.manual_seed(seed)
                 self.imdeem = IMDEEM(len(self.idx), env_action_dim(env), eta_icm=cfg.eta_icm,
                                      eta_rnd=cfg.eta_rnd, eta_cnt=cfg.eta_cnt, lr=cfg.intrinsic_lr,
-                                     count_form=cfg.pseudo_count_form, seed=seed).to(device)
+                                     count_form=cfg.pseudo_count_form, seed=seed,
+                                     outlier_sigma=cfg.reward_outlier_sigma).to(device)
 
     # ---- hooks --------------------------------------------------------------
     def on_step(self, rewards: torch.Tensor, dones: torch.Tensor) -> None:
@@ -114,6 +153,9 @@ class Objective:
         if self.mcrf is None:
             return total_loss(L_ppo, torch.zeros((), device=L_ppo.device), entropy, beta_t), {}
         L_smooth, stats = self.mcrf(ac.policy_mean, batch, self.generator)  # eq. (10)
+        if self.measure_grad:  # the iteration's first minibatch: MCRF's pull on the actor against PPO's
+            self.grad_ratio = grad_norm_ratio(L_smooth, L_ppo, ac.actor.parameters())
+            self.measure_grad = False
         return total_loss(L_ppo, L_smooth, entropy, beta_t), stats
 
     def process_rollout(self, storage) -> dict:
@@ -121,6 +163,7 @@ class Objective:
         logs = {"beta_t": self.entropy_coef()}
         if self.aecpom is not None:
             logs["R_t"] = self.aecpom.R_t
+        self.measure_grad = self.mcrf is not None
         if self.imdeem is None:
             return logs
         s, s_next = storage.obs[..., self.idx], storage.next_obs[..., self.idx]
@@ -130,14 +173,33 @@ class Objective:
         for k in ("r_icm", "r_rnd", "r_cnt"):
             if k in r:
                 logs[f"{k}_mean"], logs[f"{k}_std"] = float(r[k].mean()), float(r[k].std())
+        self.r_int = r["r_icm"] + r["r_rnd"] + r["r_cnt"]
         return logs
 
-    def after_update(self, storage) -> dict:
-        """Train ICM and RND and update the counts on this rollout."""
-        if self.imdeem is None:
+    def shares(self, storage, last_values: torch.Tensor, gamma: float, lam: float) -> dict:
+        """How much of the iteration each ECIM component was (after GAE; {} for plain PPO): the intrinsic
+        return's share and its share of the advantage variance (IMDEEM), beta_t against PPO's coefficient
+        (AECPOM); MCRF's gradient ratio comes with `after_update`."""
+        if self.cfg is None:
             return {}
+        c = self.ppo_cfg.entropy_coef
+        out = {"beta_ratio": self.entropy_coef() / c if c > 0 else float("nan")}
+        if self.r_int is not None:
+            out.update(intrinsic_shares(self.r_int, storage.rewards))
+            out["int_adv_var_share"] = advantage_variance_share(
+                self.r_int, storage.bootstrapped_rewards, storage.values, storage.dones, last_values, gamma, lam)
+            self.r_int = None
+        return out
+
+    def after_update(self, storage) -> dict:
+        """Train ICM and RND and update the counts on this rollout (and log MCRF's gradient ratio)."""
+        logs = {}
+        if self.grad_ratio is not None:
+            logs["mcrf_grad_ratio"], self.grad_ratio = self.grad_ratio, None
+        if self.imdeem is None:
+            return logs
         s, s_next = storage.obs[..., self.idx], storage.next_obs[..., self.idx]
-        return self.imdeem.update(s.flatten(0, 1), storage.actions.flatten(0, 1), s_next.flatten(0, 1),
+        return logs | self.imdeem.update(s.flatten(0, 1), storage.actions.flatten(0, 1), s_next.flatten(0, 1),
                                   dones=storage.dones.flatten(0, 1), generator=self.generator,
                                   epochs=self.cfg.intrinsic_epochs)
 

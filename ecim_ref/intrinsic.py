@@ -141,37 +141,67 @@ class RunningMeanStd(_Keyed):
 
 class RewardNormaliser(_Keyed):
     """Burda et al.'s reward scaling: r / std of a per-env running discounted
-    sum of r (reset where done), the std tracked by a RunningMeanStd."""
+    sum of r (reset where done), the std tracked by a RunningMeanStd.
 
-    KEYS = ("gamma", "G")
+    outlier_sigma = k > 0 winsorises, once statistics exist: each raw r at
+    mean + k std of the raw rewards seen so far, and each discounted sum G at
+    mean +- k std of the sums, before either enters its running statistics.
+    The running variance keeps every sample it was ever given, so without this
+    one robot whose error is 1e6 times the usual (a robot in free fall off
+    the ground, a simulation about to blow up) sets the scale for the rest of
+    training and every other robot's bonus falls by as much; the clipped raw
+    reward also keeps that robot's own bonus a few times the usual, not a
+    reward for falling. k = 0: Burda's normaliser as published.
+    """
 
-    def __init__(self, gamma: float = 0.99):
-        self.gamma = float(gamma)
+    KEYS = ("gamma", "G", "outlier_sigma")
+
+    def __init__(self, gamma: float = 0.99, outlier_sigma: float = 5.0):
+        self.gamma, self.outlier_sigma = float(gamma), float(outlier_sigma)
         self.G: torch.Tensor | None = None  # [N] per-env discounted intrinsic sum
         self.rms = RunningMeanStd(())
+        self.raw_rms = RunningMeanStd(())  # statistics of the (winsorised) raw rewards
+
+    def _winsorise(self, x: torch.Tensor, rms: RunningMeanStd, two_sided: bool) -> torch.Tensor:
+        """x clipped at mean + k std of `rms` (and at mean - k std if two_sided), then added to `rms`."""
+        k = self.outlier_sigma
+        if k > 0 and rms.count > 0:
+            m, sd = rms.mean.to(x.device), rms.var.to(x.device).sqrt()
+            x = x.clamp(m - k * sd if two_sided else None, m + k * sd)  # min(x, mean + k std)
+        rms.update(x)
+        return x
 
     def __call__(self, raw: torch.Tensor, dones: torch.Tensor) -> torch.Tensor:
-        """raw, dones: [T, N]; returns raw / sqrt(Var[G] + 1e-8), same shape."""
+        """raw, dones: [T, N]; returns raw / sqrt(Var[G] + 1e-8), same shape (raw winsorised if k > 0)."""
         if raw.dim() != 2 or dones is None or dones.shape != raw.shape:
             raise _bad_shapes("RewardNormaliser", "raw and dones [T, N] (a rollout of T steps of N envs)",
                               raw=raw, dones=dones)
         if self.G is None or self.G.shape[0] != raw.shape[1]:
             self.G = torch.zeros(raw.shape[1], dtype=torch.float64)
+        if self.outlier_sigma > 0:
+            raw = self._winsorise(raw.detach().double(), self.raw_rms, two_sided=False).to(raw.dtype)
         G, done, returns = self.G.to(raw.device), dones.to(raw.device).bool(), []
         for t in range(raw.shape[0]):
             G = self.gamma * G + raw[t].detach().double()  # G <- gamma G + r_t
             returns.append(G)
             G = torch.where(done[t], torch.zeros_like(G), G)
         self.G = G
-        self.rms.update(torch.stack(returns))
+        returns = torch.stack(returns)
+        if self.outlier_sigma > 0:
+            self._winsorise(returns, self.rms, two_sided=True)
+        else:
+            self.rms.update(returns)
         return raw / torch.sqrt(self.rms.var.to(raw.device, raw.dtype) + 1e-8)  # r / std(G)
 
     def state_dict(self) -> dict:
-        return {**super().state_dict(), "rms": self.rms.state_dict()}
+        return {**super().state_dict(), "rms": self.rms.state_dict(), "raw_rms": self.raw_rms.state_dict()}
 
     def load_state_dict(self, state: dict) -> None:
+        state = {"outlier_sigma": 0.0, **state}  # a checkpoint from before winsorising: Burda's
         super().load_state_dict(state)
         self.rms.load_state_dict(state["rms"])
+        if "raw_rms" in state:
+            self.raw_rms.load_state_dict(state["raw_rms"])
 
 
 def _mlp(n_in: int, hidden: int, n_out: int, n_hidden: int = 2) -> nn.Sequential:
@@ -307,14 +337,14 @@ class RND(_Learned):
     KEYS = ("eta_rnd", "obs_clip")
 
     def __init__(self, state_dim: int, embed_dim: int = 64, hidden: int = 128, eta_rnd: float = 0.002,
-                 lr: float = 1e-3, gamma: float = 0.99, obs_clip: float = 5.0):
+                 lr: float = 1e-3, gamma: float = 0.99, obs_clip: float = 5.0, outlier_sigma: float = 5.0):
         self.eta_rnd, self.obs_clip, self.embed_dim = float(eta_rnd), float(obs_clip), int(embed_dim)
         self.nets = nn.ModuleDict({"target": _mlp(state_dim, hidden, embed_dim),
                                    "predictor": _mlp(state_dim, hidden, embed_dim, n_hidden=3)})
         self.nets["target"].requires_grad_(False)  # f_tgt stays at its random init
         self.optimiser = torch.optim.Adam(self.nets["predictor"].parameters(), lr=lr)
         self.obs_rms = RunningMeanStd((state_dim,))
-        self.return_normaliser = RewardNormaliser(gamma)
+        self.return_normaliser = RewardNormaliser(gamma, outlier_sigma)
 
     def _check(self, fn: str, s, dones=None) -> None:
         """A ValueError unless s is [..., state_dim] and dones [...] on its leading shape."""
@@ -467,13 +497,14 @@ class IMDEEM:
     def __init__(self, state_dim: int, act_dim: int, eta_icm: float = 0.002, eta_rnd: float = 0.002,
                  eta_cnt: float = 0.0005, use_icm: bool = True, use_rnd: bool = True, use_cnt: bool = True,
                  gamma: float = 0.99, num_bits: int = 16, count_form: str = "bellemare", lr: float = 1e-3,
-                 normalise_icm: bool = True, batch_size: int = 4096, seed: int = 0):
+                 normalise_icm: bool = True, batch_size: int = 4096, seed: int = 0,
+                 outlier_sigma: float = 5.0):
         self.normalise_icm, self.batch_size = normalise_icm, int(batch_size)
         self.seed, self.num_updates = int(seed), 0
         self.icm = ICM(state_dim, act_dim, eta_icm=eta_icm, lr=lr) if use_icm else None
-        self.rnd = RND(state_dim, eta_rnd=eta_rnd, lr=lr, gamma=gamma) if use_rnd else None
+        self.rnd = RND(state_dim, eta_rnd=eta_rnd, lr=lr, gamma=gamma, outlier_sigma=outlier_sigma) if use_rnd else None
         self.cnt = PseudoCount(state_dim, num_bits, eta_cnt, form=count_form, seed=seed) if use_cnt else None
-        self.icm_normaliser = RewardNormaliser(gamma)
+        self.icm_normaliser = RewardNormaliser(gamma, outlier_sigma)
 
     def to(self, device):
         for m in (self.icm, self.rnd):

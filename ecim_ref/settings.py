@@ -291,6 +291,9 @@ def from_dict(d: dict) -> TrainConfig:
     if isinstance(env, dict) and "actuator" not in env:  # written before the plant settings existed
         for k, v in PRE_PLANT.items():
             env.setdefault(k, v)
+    ecim = d.get("ecim")
+    if isinstance(ecim, dict):  # written before the intrinsic normalisers winsorised
+        ecim.setdefault("reward_outlier_sigma", 0.0)
     return validate(_build(TrainConfig, d, ""))
 
 

@@ -116,6 +116,7 @@ class Trainer:
             last_values = self.ac.value(self.obs)
             terminal_values = self.ac.value(st.next_obs.flatten(0, 1)).view(st.num_steps, st.num_envs)
         st.compute_returns(last_values, p.gamma, p.lam, terminal_values=terminal_values)
+        row.update(self.objective.shares(st, last_values, p.gamma, p.lam))
         stats, self.lr = ppo_update(self.ac, self.optimizer, st, p, generator=self.gen_mb,
                                     entropy_coef=self.objective.entropy_coef(), learning_rate=self.lr,
                                     loss_fn=self.objective.loss_fn())

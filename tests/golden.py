@@ -45,11 +45,12 @@ def differences(fresh: Path, golden: Path) -> list[str]:
     out = []
     for name in FILES:
         a, b = read_csv(fresh / name), read_csv(golden / name)
-        if len(a) != len(b) or (a and list(a[0]) != list(b[0])):
-            out.append(f"{name}: rows/columns differ ({len(a)} vs {len(b)} rows)")
+        missing = [k for k in (b[0] if b else {}) if not a or k not in a[0]]
+        if len(a) != len(b) or missing:
+            out.append(f"{name}: rows/columns differ ({len(a)} vs {len(b)} rows; missing {missing[:3]})")
             continue
         for i, (ra, rb) in enumerate(zip(a, b)):
-            for k in ra:
+            for k in rb:  # the golden file's columns; a column logged since it was made has no reference yet
                 x, y = ra[k], rb[k]
                 if x == y:
                     continue

@@ -53,11 +53,67 @@ def test_reward_normaliser_uses_std_of_discounted_returns():
         G = gamma * G + raw[t].numpy()
         returns.append(G.copy())
         G[dones[t].numpy()] = 0.0
-    rn = RewardNormaliser(gamma)
+    rn = RewardNormaliser(gamma, outlier_sigma=0)  # Burda's as published
     out = rn(raw, dones)
     var = np.var(np.stack(returns))
     assert rn.rms.var.item() == pytest.approx(var, rel=1e-10)
     assert torch.allclose(out, raw / np.sqrt(var + 1e-8))
+
+
+def test_reward_normaliser_winsorises_an_outlier_at_k_std_of_what_it_has_seen():
+    k, gamma = 5.0, 0.5
+    rn = RewardNormaliser(gamma, outlier_sigma=k)
+    first = torch.tensor([[1.0, 3.0]], dtype=torch.float64)  # T = 1, N = 2: mean 2, std 1
+    rn(first, torch.ones(1, 2, dtype=torch.bool))  # no statistics yet: nothing clipped; G reset after
+    assert rn.raw_rms.mean.item() == pytest.approx(2.0) and rn.raw_rms.var.item() == pytest.approx(1.0)
+    var_G = rn.rms.var.item()  # G = r on this first step: var 1
+    outlier = torch.tensor([[1e6, 2.0]], dtype=torch.float64)
+    out = rn(outlier, torch.zeros(1, 2, dtype=torch.bool))
+    # the raw 1e6 is clipped at mean + 5 std = 2 + 5 * 1 = 7 before the sum and the scale see it
+    clipped = torch.tensor([[7.0, 2.0]], dtype=torch.float64)
+    assert rn.raw_rms.mean.item() == pytest.approx((1 + 3 + 7 + 2) / 4)
+    # the sums G = (7, 2) are within mean +- 5 std of the first G's (2 +- 5), so they enter as they are
+    G = np.array([1.0, 3.0, 7.0, 2.0])
+    assert var_G == pytest.approx(1.0) and rn.rms.var.item() == pytest.approx(np.var(G))
+    assert torch.allclose(out, clipped / np.sqrt(np.var(G) + 1e-8))
+    burda = RewardNormaliser(gamma, outlier_sigma=0)
+    burda(first, torch.ones(1, 2, dtype=torch.bool))
+    assert burda(outlier, torch.zeros(1, 2, dtype=torch.bool))[0, 1] < 1e-5 * out[0, 1]  # the outlier sets the scale
+
+
+@pytest.mark.mujoco
+def test_a_robot_falling_off_rough_ground_does_not_silence_the_others_icm_bonus():
+    """The committed ECIM runs off flat ground lost r_icm (6e-5 to 1e-10..1e-12) within a few iterations of
+    robots leaving the height field: a robot in free fall has observations of 1e2 and more, an ICM error 1e6
+    times the usual, and the running std of Burda's normaliser kept it. Here one of 16 robots on rough ground
+    is put off the field, falling at 98 m/s (10 s of free fall), for the last four of five rollouts."""
+    from ecim_ref.ecim import NOVELTY_STATES
+    from ecim_ref.env import AnymalEnv
+
+    def others_r_icm(fall: bool, k: float) -> float:
+        env = AnymalEnv("rough", 16, seed=3, nthread=1)
+        idx = torch.tensor(NOVELTY_STATES["proprio+scan"])
+        torch.manual_seed(0)
+        im = IMDEEM(len(idx), 12, seed=0, batch_size=256, outlier_sigma=k)
+        g, obs = torch.Generator().manual_seed(1), env.reset()
+        for j in range(5):
+            roll = {"s": [], "a": [], "s2": [], "d": []}
+            for t in range(24):
+                if fall and j == 1 and t == 0:
+                    env.engine.qpos[0, :2] = -100.0  # off the height field
+                    env.engine.qvel[0, 2] = -98.0
+                a = 0.3 * torch.randn(16, 12, generator=g)
+                nobs, _, d, info = env.step(a)
+                for key, v in zip(roll, (obs[:, idx], a, info["next_obs"][:, idx], d)):
+                    roll[key].append(v)
+                obs = nobs
+            s, a, s2, d = (torch.stack(v) for v in roll.values())
+            r = im.rewards(s, a, s2, d)["r_icm"]
+            im.update(s.flatten(0, 1), a.flatten(0, 1), s2.flatten(0, 1), dones=d.flatten(0, 1))
+        return float(r[:, 1:].mean())
+
+    assert others_r_icm(True, 5.0) > 0.5 * others_r_icm(False, 5.0)
+    assert others_r_icm(True, 0.0) < 0.05 * others_r_icm(False, 0.0)  # Burda's as published: silenced
 
 
 # ---- RND, eq. (12) ----------------------------------------------------------------------------

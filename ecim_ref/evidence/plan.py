@@ -122,7 +122,8 @@ EVIDENCE = Plan(waves=(Wave({"flat": C.VARIANTS}),
                        Wave({t: PAIR for t in C.TERRAIN_GROUPS["complex"]}),
                        Wave({t: PAIR for t in C.TERRAIN_GROUPS["medium"]}),
                        Wave({"stairs_up": ABLATIONS}, optional=True)),
-                seeds=3, overrides=("ppo.actor_hidden=128,64,32", "ppo.critic_hidden=128,64,32"),
+                seeds=3, overrides=("ppo.actor_hidden=128,64,32", "ppo.critic_hidden=128,64,32",
+                                    *C.FIRST_SEARCH),
                 terrain_overrides={"flat": ("iterations=500", *C.LEGGED_GYM_FLAT)},
                 keep_policy_at={}, hours=(52, 14))
 """The evidence set, trained by `--standard` and served from evidence/ by `--quick`, in four waves:
@@ -212,6 +213,10 @@ def refresh_status(run: PlannedRun) -> PlannedRun:
         found = json.loads(cfg_path.read_text())
     except (OSError, ValueError) as e:
         raise ValueError(f"cannot read {cfg_path}: {e}")
+    try:  # compared as loaded: a key an older config.json lacks takes its legacy value (settings.from_dict)
+        found = {**found, **expected_config(S.from_dict(found))}
+    except ValueError as e:
+        raise ValueError(f"{cfg_path}: {e}")
     diff = _diff(found, expected_config(run.cfg))
     if diff:
         raise ValueError(f"{run.out} holds a run with another configuration (differs in {', '.join(diff[:4])}"

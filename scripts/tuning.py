@@ -1,0 +1,216 @@
+"""ECIM's tuning protocol (docs/tuning_protocol.md): its points, the commands that train them, and the table
+with the rule that picks the winner.
+
+    python scripts/tuning.py plan --stage 1 [--root evidence/tuning]   # train commands, one per line
+    python scripts/tuning.py table [--root evidence/tuning] [--out DIR] # Markdown table; DIR/tuning.{csv,json}
+
+A point is a folder ROOT/<name>/runs/ecim/flat/seed<k> of the evidence set's flat-ground ECIM run with its
+weights changed by --set; the PPO reference is ROOT/ppo_entropy<c>/runs/ppo/flat/seed<k>. Stage 2's and 3's
+points depend on the winners of the stages before them, so their plans need those stages finished.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+ROOT_DIR = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT_DIR))
+
+from ecim_ref import config as C  # noqa: E402
+from ecim_ref.evidence import plan as P  # noqa: E402
+from ecim_ref.evidence.analysis import final_return, final_value  # noqa: E402
+from ecim_ref.evidence.report_runs import load_run  # noqa: E402
+
+SEEDS = (1, 2, 3)
+BASE_ETA = (0.002, 0.002, 0.0005)
+"""eta_icm, eta_rnd, eta_cnt of the first search (m = 1)."""
+BASE_LAMBDA = (0.003, 0.015)
+"""lambda_T, lambda_S of the first search (x 1)."""
+STAGE1_M = (1.6, 8.0, 32.0, 80.0)
+"""Stage 1: eta multipliers, meant for intrinsic returns of about 1, 5, 20, 50 % of the extrinsic ones."""
+STAGE2_BETA = (1.0, 2.0, 4.0)
+"""Stage 2: beta_max as multiples of PPO's coefficient."""
+STAGE3_LAMBDA = (0.3, 1.0, 3.0)
+"""Stage 3: multipliers of both lambdas."""
+STAGE1_BETA, STAGE1_LAMBDA = 2.0, 1.0
+FLOORS = dict(int_ext_ratio=0.05, mcrf_grad_ratio=0.10)
+"""The shares an active point reaches (means over the last 100 iterations and the seeds); and beta_max > c_PPO."""
+LAST = 100
+T_975_2DF = 4.302652729911275
+"""The 97.5 % quantile of Student's t with 2 degrees of freedom (three seeds)."""
+
+
+def c_ppo() -> float:
+    """PPO's entropy coefficient, as the protocol's step 0 settled it: the config's default."""
+    return C.PPOConfig().entropy_coef
+
+
+@dataclass(frozen=True)
+class Point:
+    m: float
+    beta: float
+    lam: float
+
+    @property
+    def name(self) -> str:
+        return f"ecim_m{self.m:g}_beta{self.beta:g}x_lambda{self.lam:g}x"
+
+    def settings(self) -> list[str]:
+        c = c_ppo()
+        eta = [f"ecim.eta_icm={BASE_ETA[0] * self.m:.6g}", f"ecim.eta_rnd={BASE_ETA[1] * self.m:.6g}",
+               f"ecim.eta_cnt={BASE_ETA[2] * self.m:.6g}"]
+        lam = [f"ecim.lambda_T={BASE_LAMBDA[0] * self.lam:.6g}", f"ecim.lambda_S={BASE_LAMBDA[1] * self.lam:.6g}"]
+        return [f"ppo.entropy_coef={c:g}", f"ecim.beta_max={c * self.beta:.6g}", *eta, *lam,
+                "ecim.reward_outlier_sigma=5"]
+
+
+def mean_last(run, key: str, first: bool = False) -> float:
+    v = run.col(key)
+    v = v[:LAST] if first else v[-LAST:]
+    v = v[np.isfinite(v)]
+    return float(v.mean()) if v.size else math.nan
+
+
+def point_row(root: Path, name: str, variant: str = "ecim") -> dict | None:
+    """The table row of one point: final reward over its finished seeds with a t interval, smoothness, shares."""
+    runs = []
+    for s in SEEDS:
+        d = root / name / "runs" / variant / "flat" / f"seed{s}"
+        if (d / "metrics.csv").is_file():
+            r = load_run(d)
+            if r.finished:
+                runs.append(r)
+    if not runs:
+        return None
+    score = np.array([final_return(r) for r in runs])
+    n = len(runs)
+    half = T_975_2DF * score.std(ddof=1) / math.sqrt(n) if n == 3 else math.nan
+    row = dict(point=name, seeds=n, reward=float(score.mean()), lo=float(score.mean() - half),
+               hi=float(score.mean() + half), rewards=[float(x) for x in score])
+    for k in ("pitch_rms", "joint_acc_rms_si", "torque_rms_si"):
+        row[k] = float(np.mean([final_value(r, k) for r in runs]))
+    for k in ("int_ext_ratio", "int_adv_var_share", "mcrf_grad_ratio", "beta_ratio"):
+        row[k] = float(np.mean([mean_last(r, k) for r in runs]))
+    row["beta_ratio_first"] = float(np.mean([mean_last(r, "beta_ratio", first=True) for r in runs]))
+    return row
+
+
+def active(row: dict, p: Point) -> bool:
+    return (p.beta > 1.0 and row["int_ext_ratio"] >= FLOORS["int_ext_ratio"]
+            and row["mcrf_grad_ratio"] >= FLOORS["mcrf_grad_ratio"])
+
+
+def pick(rows: dict, points: list[Point], floor_key: str) -> tuple[Point | None, str]:
+    """The stage's winner (docs/tuning_protocol.md): the highest score among its active points, a tie at 0.01
+    to the smaller weight; with no active point, the one closest to the stage's floor."""
+    done = [p for p in points if p.name in rows and rows[p.name]["seeds"] == len(SEEDS)]
+    if len(done) < len(points):
+        return None, f"{len(done)} of {len(points)} points finished"
+    act = [p for p in done if active(rows[p.name], p)]
+    if act:
+        best = max(act, key=lambda p: (round(rows[p.name]["reward"], 2), -p.m - p.beta - p.lam))
+        return best, "highest final reward among the active points"
+    if floor_key == "beta":
+        best = max(done, key=lambda p: p.beta)
+    else:
+        best = max(done, key=lambda p: rows[p.name][floor_key] / FLOORS[floor_key])
+    return best, f"no active point: closest to the {floor_key} floor"
+
+
+def stages(rows: dict) -> list[tuple[list[Point], Point | None, str]]:
+    """Each stage's points, winner and reason, as far as the finished runs allow."""
+    s1 = [Point(m, STAGE1_BETA, STAGE1_LAMBDA) for m in STAGE1_M]
+    w1, why1 = pick(rows, s1, "int_ext_ratio")
+    out = [(s1, w1, why1)]
+    if w1 is None:
+        return out
+    s2 = [Point(w1.m, b, STAGE1_LAMBDA) for b in STAGE2_BETA]
+    w2, why2 = pick(rows, s2, "beta")
+    out.append((s2, w2, why2))
+    if w2 is None:
+        return out
+    s3 = [Point(w1.m, w2.beta, lam) for lam in STAGE3_LAMBDA]
+    w3, why3 = pick(rows, s3, "mcrf_grad_ratio")
+    out.append((s3, w3, why3))
+    return out
+
+
+def all_rows(root: Path) -> dict:
+    rows = {}
+    for d in sorted(root.glob("ecim_m*")):
+        r = point_row(root, d.name)
+        if r:
+            rows[d.name] = r
+    return rows
+
+
+def cmd_plan(args) -> int:
+    root = Path(args.root)
+    st = stages(all_rows(root))
+    if args.stage > len(st):
+        print(f"error: stage {args.stage} needs stage {len(st)} finished ({st[-1][2]})", file=sys.stderr)
+        return 2
+    for p in st[args.stage - 1][0]:
+        runs = P.make_plan("standard", variants=["ecim"], terrains=["flat"], out=root / p.name,
+                           overrides=p.settings())
+        for line in P.plan_commands(runs):
+            print(line)
+    return 0
+
+
+def _fmt(x, f="{:.3f}") -> str:
+    return "—" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f.format(x)
+
+
+def cmd_table(args) -> int:
+    root = Path(args.root)
+    rows = all_rows(root)
+    ref = point_row(root, f"ppo_entropy{c_ppo():g}", variant="ppo")
+    lines = ["| point | seeds | final reward [95 % t] | pitch RMS | joint acc. RMS | torque RMS | int/ext | "
+             "int. adv. var. | MCRF grad. ratio | beta/c_PPO first, last 100 |", "|" + "---|" * 10]
+    for r in ([ref] if ref else []) + list(rows.values()):
+        lines.append(f"| {r['point']} | {r['seeds']} | {r['reward']:.2f} [{_fmt(r['lo'], '{:.2f}')}, "
+                     f"{_fmt(r['hi'], '{:.2f}')}] | {r['pitch_rms']:.4f} | {r['joint_acc_rms_si']:.1f} | "
+                     f"{r['torque_rms_si']:.2f} | {_fmt(r['int_ext_ratio'])} | {_fmt(r['int_adv_var_share'])} | "
+                     f"{_fmt(r['mcrf_grad_ratio'])} | {_fmt(r['beta_ratio_first'], '{:.2f}')}, "
+                     f"{_fmt(r['beta_ratio'], '{:.2f}')} |")
+    print("\n".join(lines))
+    for i, (pts, w, why) in enumerate(stages(rows), 1):
+        print(f"stage {i}: {'winner ' + w.name if w else 'open'} ({why})")
+    full = [r for r in rows.values() if r["seeds"] == len(SEEDS)]
+    if full:
+        print(f"unconstrained best: {max(full, key=lambda r: r['reward'])['point']}")
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        allr = ([ref] if ref else []) + list(rows.values())
+        (out / "tuning.json").write_text(json.dumps(allr, indent=1) + "\n")
+        with open(out / "tuning.csv", "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=[k for k in allr[0] if k != "rewards"], extrasaction="ignore")
+            w.writeheader()
+            w.writerows(allr)
+    return 0
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    p = sub.add_parser("plan", help="the train commands of a stage")
+    p.add_argument("--stage", type=int, choices=(1, 2, 3), required=True)
+    p.add_argument("--root", default=str(ROOT_DIR / "evidence" / "tuning"))
+    t = sub.add_parser("table", help="the table of the finished points and the choice")
+    t.add_argument("--root", default=str(ROOT_DIR / "evidence" / "tuning"))
+    t.add_argument("--out", default=None)
+    args = ap.parse_args(argv)
+    return cmd_plan(args) if args.cmd == "plan" else cmd_table(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
