@@ -51,6 +51,7 @@ from ..files import atomic_write_bytes, atomic_write_text, write_csv
 from .report_claims import claims
 from .report_figures import figures
 from .report_runs import load_runs
+from .report_shares import shares_section
 
 
 def _human(n: float) -> str:
@@ -351,6 +352,7 @@ def render_markdown(a: Analysis, figure_names, claim_rows: list[dict], diffs: li
                                          f"({PT.TABLE9[A.PAPER_NAME[v]][METRICS[k].paper]})"
                                          for k in cols] for v in a.variants]) + [""]
     L += curriculum_section(a, diffs, "terrain_level.png" in figure_names)
+    L += shares_section(a.runs)
     L += ["## Figures", "",
           "Fig. 5 is the learning curve: evaluation reward against env steps, mean over seeds with the min..max band "
           "of the seeds, R* dashed.", ""] + [f"![{n}](figures/{n})" for n in figure_names] + [""]

@@ -63,6 +63,7 @@ class Run:
     budget: dict
     rows: dict = field(default_factory=dict)  # column -> np.ndarray over iterations
     evals: list = field(default_factory=list)  # dicts of floats
+    config: dict = field(default_factory=dict)  # the run's config.json
 
     @property
     def finished(self) -> bool:
@@ -104,7 +105,8 @@ def load_run(run_dir, variant: str | None = None, terrain: str | None = None, se
     if not (sdir / "metrics.csv").is_file():
         raise ValueError(f"no metrics.csv in {sdir}")
     run = Run(str(variant or cfg.get("variant", "?")), str(terrain or cfg.get("terrain", "?")),
-              int(seed if seed is not None else cfg.get("seed", 0)), budget, _read_csv(sdir / "metrics.csv")[0])
+              int(seed if seed is not None else cfg.get("seed", 0)), budget, _read_csv(sdir / "metrics.csv")[0],
+              config=cfg)
     if (sdir / "eval.csv").is_file():
         run.evals = _read_csv(sdir / "eval.csv")[1]
     return run
@@ -158,7 +160,30 @@ def _checked(runs: list[Run], where: str) -> list[Run]:
         if len(its) > 1:
             raise ValueError(f"runs on {t} under {where} use different iterations {sorted(its)}; the runs of one "
                              "terrain must share their budget")
+    for v, t in dict.fromkeys((r.variant, r.terrain) for r in runs):
+        cell = [r for r in runs if (r.variant, r.terrain) == (v, t)]
+        diff = cell_differences(cell)
+        if diff:
+            raise ValueError(f"the {v} runs on {t} under {where} differ in {', '.join(diff[:4])}"
+                             f"{', ...' if len(diff) > 4 else ''}; one cell pools runs of one configuration: "
+                             "report the others from their own results directory")
     return sorted(runs, key=lambda r: (VARIANTS.index(r.variant), ORDER.index(r.terrain), r.seed))
+
+
+def cell_differences(cell: list[Run]) -> list[str]:
+    """The fields (dotted) in which the configurations of a cell's runs differ, the seed and the execution-only
+    keys aside, each config.json read as `settings.from_dict` loads it (an older file's missing keys filled)."""
+    from .. import settings as S
+    from .plan import _diff, expected_config
+    cfgs = []
+    for r in cell:
+        if not r.config:
+            continue
+        try:
+            cfgs.append({**expected_config(S.from_dict(r.config)), "seed": 0})
+        except ValueError:
+            continue  # a config.json that no longer loads is reported by the provenance check, not here
+    return sorted({k for c in cfgs[1:] for k in _diff(cfgs[0], c)})
 
 
 def _merge(loaded: list[tuple[Path, list[Run]]]) -> list[Run]:
