@@ -289,10 +289,11 @@ BUDGETS = {
     "tiny": Budget(num_envs=128, num_steps=24, iterations=12, eval_every=6, eval_episodes=4, eval_seconds=4.0, checkpoint_every=6),
     "sweep": Budget(num_envs=1024, num_steps=24, iterations=200, eval_every=25, eval_episodes=8, eval_seconds=20.0, checkpoint_every=25),
     "standard": Budget(num_envs=1024, num_steps=24, iterations=1000, eval_every=50, eval_episodes=8, eval_seconds=20.0, checkpoint_every=50),
-    "paper": Budget(num_envs=2048, num_steps=24, iterations=2000, eval_every=50, eval_episodes=16, eval_seconds=20.0, checkpoint_every=50),
+    "paper": Budget(num_envs=2048, num_steps=24, iterations=2000, eval_every=50, eval_episodes=8, eval_seconds=20.0, checkpoint_every=50),
 }
 """Named budgets. `sweep` is the grid search's short flat-ground budget (the standard robots, 200
-iterations, evaluated every 25); `paper` is Sec. 4.1's protocol (2048 robots, 2000 iterations, evaluation every 50)."""
+iterations, evaluated every 25); `paper` is Sec. 4.1's protocol (2048 robots, 2000 iterations, evaluation every 50),
+evaluated as `standard` is (8 episodes of 20 s), so that the two budgets' evaluations are one measurement."""
 
 TERRAINS = ("flat", "slope", "slope_down", "rough", "stairs_up", "stairs_down", "stepping_stones")
 """Every terrain the project builds: Fig. 4's six plus the abstract's downward slope."""

@@ -7,6 +7,7 @@ import sys
 import pytest
 
 from conftest import ROOT
+from ecim_ref import config as C
 from ecim_ref.__main__ import main as cli
 from ecim_ref.evidence.reproduce import main as reproduce_main
 from ecim_ref.evidence.plan import make_plan
@@ -22,7 +23,7 @@ def test_the_plan_is_one_command_per_run_with_its_settings(capsys, tmp_path):
     lines = _plan(capsys, "--paper", "--terrains", "flat,rough", "--seeds", "2", "--device", "cuda",
                   "--set", "ecim.beta_max=0.02", "--set", "env.command_ranges=-1,1;-1,1;-1,1;-3,3",
                   "--out", str(tmp_path / "r"))
-    assert len(lines) == 2 * 2 * 5  # terrains x seeds x variants
+    assert len(lines) == 2 * 2 * 2  # terrains x seeds x the paper plan's PPO and ECIM
     argv = [shlex.split(line) for line in lines]
     outs = [a[a.index("--out") + 1] for a in argv]
     assert len(set(outs)) == len(outs) and all(a[-1] == "--resume" and a[:4] == ["python", "-m", "ecim_ref", "train"]
@@ -104,3 +105,17 @@ def test_the_standard_budgets_help_is_built_from_the_evidence_plan_and_states_it
         assert "slope_down x ppo, ecim" in P.summary("standard") and "about 60 h" in P.summary("standard")
     finally:
         P.PLANS["standard"] = old
+
+
+def test_the_paper_plan_trains_ppo_and_ecim_on_flat_at_the_papers_budget_keeping_policies_at_500_and_1000(
+        capsys, tmp_path):
+    lines = _plan(capsys, "--paper", "--terrains", "flat", "--out", str(tmp_path / "p"))
+    argv = [shlex.split(line) for line in lines]
+    assert sorted((a[a.index("--variant") + 1], a[a.index("--seed") + 1]) for a in argv) == \
+        sorted((v, str(s)) for v in ("ppo", "ecim") for s in (1, 2, 3))
+    for a in argv:
+        assert a[a.index("--budget") + 1] == "paper" and "iterations=500" not in a
+        assert [a[i + 1] for i, x in enumerate(a) if x == "--keep-policy-at"] == ["500", "1000"]
+    b = C.BUDGETS["paper"]
+    assert (b.num_envs, b.num_steps, b.iterations, b.eval_every) == (2048, 24, 2000, 50)
+    assert b.eval_episodes == C.BUDGETS["standard"].eval_episodes  # one evaluation for both budgets
