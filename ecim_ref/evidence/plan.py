@@ -54,7 +54,6 @@ Gong et al., ECIM paper, Sec. 4.1 and 4.4; Rudin et al., CoRL 2021.
 """
 from __future__ import annotations
 
-import dataclasses
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
