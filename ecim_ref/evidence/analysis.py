@@ -27,8 +27,11 @@ What the paper leaves open and what we chose
   500-iteration flat run, 900-1000 of a 1000-iteration one). The report's
   sensitivity table gives every resolved claim with 1, 2 and 3.
 * R* (eq. (22), "90 % of the optimal policy's average return"): 90 % of the
-  best seed-averaged final return among the variants present on the terrain
-  (`metrics.r_star_from_finals`), so R* is relative to our runs.
+  best seed-averaged final return among the variants on the terrain
+  (`metrics.r_star_from_finals`), so R* is relative to our runs; by the
+  two-pairs rule (`r_star_of`, `across`) only variants with at least
+  MIN_SEEDS_ACROSS seeds there take part, so a one-seed anecdote (a wave
+  being trained) moves neither R* nor every Steps-to-R* measured against it.
 * Steps-to-R*: eq. (22) on the run's series of evaluation rewards, window K
   evaluations (default 1: each evaluation already averages over robots and a
   whole episode), in iterations (the unit of the paper's tables) and in env
@@ -221,6 +224,17 @@ class Analysis:
         return out
 
 
+def r_star_of(runs, finals, variants, t: str, fraction: float = R_STAR_FRACTION) -> float:
+    """R* of terrain t (eq. (22)): `fraction` of the best seed-averaged final return among the variants
+    on t. Rule (two pairs, `across`): only the variants with at least MIN_SEEDS_ACROSS seeds there take
+    part when some has so many, so a one-seed anecdote (a wave being trained) cannot move R*. The
+    runs of one terrain share one budget (report_runs._checked), so R* comes from that budget's runs."""
+    by_v = {v: [f for r, f in zip(runs, finals) if (r.variant, r.terrain) == (v, t) and np.isfinite(f)]
+            for v in variants}
+    by_v = {v: by_v[v] for v in across({v: len(x) for v, x in by_v.items()})}
+    return M.r_star_from_finals(by_v, fraction) if by_v else math.nan
+
+
 def _cell(a_values: dict, n_runs: int, n_boot: int, name: str) -> dict:
     x = np.array([v for v, _ in a_values.values()], dtype=np.float64)
     n_cens = sum(c for _, c in a_values.values())
@@ -242,12 +256,7 @@ def analyse(runs, r_star_fraction: float = R_STAR_FRACTION, final_evals: int = F
     variants = [v for v in VARIANTS if any(r.variant == v for r in runs)]
     terrains = [t for t in ORDER if any(r.terrain == t for r in runs)]
     finals = [final_return(r, final_evals) for r in runs]
-    r_star = {}
-    for t in terrains:
-        by_v = {v: [f for r, f in zip(runs, finals) if (r.variant, r.terrain) == (v, t) and np.isfinite(f)]
-                for v in variants}
-        by_v = {v: x for v, x in by_v.items() if x}
-        r_star[t] = M.r_star_from_finals(by_v, r_star_fraction) if by_v else math.nan
+    r_star = {t: r_star_of(runs, finals, variants, t, r_star_fraction) for t in terrains}
     per_run = []
     for r, fin in zip(runs, finals):
         it_s, env_s, cens = steps_to_r_star(r, r_star[r.terrain], K)

@@ -533,3 +533,26 @@ def test_the_curriculum_terrains_get_their_terrain_level_table(tmp_path, results
     assert {r["terrain"] for r in per_run} == {"flat", "rough"}
     flat = Path(results[1]).read_text().split("## Paired differences")[1].split("### Flat")[1].split("\n### ")[0]
     assert "| Reward [" in flat and "| Terrain level [" not in flat  # no row of empty cells
+
+
+def test_r_star_takes_only_variants_with_two_seeds(tmp_path):
+    """The two-pairs rule for R*: ECIM_minus_MCRF's one seed on rough (a wave being trained) returns 1.6, above
+    every other variant's seed mean; R* stays 0.9 x ECIM's (0.9 + 1.3) / 2 = 0.99 and so does every
+    Steps-to-R* measured against it. With a second seed, ECIM_minus_MCRF takes part."""
+    for (v, t), vals in LAST.items():
+        for s, (p, q) in enumerate(vals, 1):
+            write_run(tmp_path, v, t, s, pitch=p, torque=q)
+    d = write_run(tmp_path, "ecim_minus_mcrf", "rough", 1)
+    rows = _csv(d / "eval.csv")
+    for r in rows:
+        r["reward"] = repr(1.6)
+    with open(d / "eval.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    a = A.analyse(load_runs(tmp_path), final_evals=FINAL)
+    assert a.r_star["rough"] == pytest.approx(0.99) and a.r_star["flat"] == pytest.approx(1.08)
+    shutil.copytree(d, d.parent / "seed2")
+    a = A.analyse(load_runs(tmp_path), final_evals=FINAL)
+    assert a.r_star["rough"] == pytest.approx(0.9 * 1.6)
+
