@@ -35,19 +35,21 @@ What the paper leaves open and what we chose
 * Steps-to-R*: eq. (22) on the run's series of evaluation rewards, window K
   evaluations (default 1: each evaluation already averages over robots and a
   whole episode), in iterations (the unit of the paper's tables) and in env
-  steps, at the resolution of the evaluation interval.
+  steps, at the resolution of the evaluation interval, which its intervals
+  carry (the quantisation rule, `QUANTISED`, `eval_spacing`, `stats.quantised`).
 * Censoring: a seed that never reaches R* is censored at its last evaluation
   (for a finished run: the budget, "> budget"); a run with no evaluation at 0.
   It is never dropped: its censoring point enters every mean as a lower
   bound, so a mean with censored members is a lower bound, printed "> X",
   with the count ("k/N censored"); a difference or claim built on it gets the
-  bound that `stats.bound` derives, and a verdict only if the bound cannot
-  overturn it (`stats.verdict`).
+  bound that `stats.bound` derives and stays open whichever way the bound
+  points (the censoring rule, `stats.verdict`).
 * Over seeds: mean, sample std (ddof 1) and the 95 % bootstrap t interval
-  (`stats`: estimate +- t_(n-1) x the bootstrap standard error, every
+  (`stats.bootstrap`: estimate +- t_df x the bootstrap standard error, every
   resample enumerated where they are few, else 10000 seeded by the
-  quantity's name; for a mean or a paired difference the paired t
-  interval). One seed gives no interval: "1 seed: anecdote".
+  quantity's name; for a mean or a paired difference on one terrain the
+  paired t interval; over several terrains df by Satterthwaite). One seed
+  gives no interval: "1 seed: anecdote".
 * Over terrains (Tables 2, 8 and 9, Sec. 4.4.1's averages and the claims
   built on them): a terrain enters only with at least MIN_SEEDS_ACROSS seed
   pairs (seeds, for one variant's Std) when some terrain has that many; with
@@ -55,10 +57,15 @@ What the paper leaves open and what we chose
   no degree of freedom. Its own tables still show it, as an anecdote.
 * Paired differences: ECIM - PPO and each ablation - ECIM per terrain and
   metric, paired by seed (the seeds both variants have).
-* Table 2: % change = 100 (ECIM - PPO) / |PPO| per terrain on the means over
-  the seeds both variants have (`paired_pct`, also each terrain of a range); a
-  group is the mean of its terrains' changes (config.TERRAIN_GROUPS; Complex
-  also as min..max); Overall over the paper's terrains present.
+* The one %-change estimator (`stat_pct`, `stat_pct_of_means`): 100 (v0 -
+  v1) / |v1| on the means over the seeds both variants have, its interval
+  from the bootstrap of that ratio (each resample recomputes the reference's
+  mean), in Table 2, the claims and Sec. 4.4's averages alike.
+* Table 2: that % change per terrain (`paired_pct`, also each terrain of a
+  range); a group is the mean of its terrains' changes
+  (config.TERRAIN_GROUPS; Complex also as min..max); Overall over the
+  paper's terrains present; each row also with the unpaired interval and
+  the pairs' correlation (`pair_correlation`).
 * Table 8 (AG, eq. (26)) and Table 9 (Std, ddof 0) over the paper's terrains
   where the variants have data; Tables 2, 8 and 9 use config.PAPER_TERRAINS.
 
@@ -206,6 +213,7 @@ class Analysis:
     variants: list
     terrains: list
     cache: dict = field(default_factory=dict, repr=False)
+    quantum: dict = field(default_factory=dict)  # (terrain, key) -> resolution of a quantised metric
 
     def iterations(self, t: str) -> int:
         """The planned iterations of terrain t's runs (one per terrain, report_runs._checked)."""
@@ -235,10 +243,21 @@ def r_star_of(runs, finals, variants, t: str, fraction: float = R_STAR_FRACTION)
     return M.r_star_from_finals(by_v, fraction) if by_v else math.nan
 
 
-def _cell(a_values: dict, n_runs: int, n_boot: int, name: str) -> dict:
+QUANTISED = {"steps_to_r_star": "iteration", "steps_to_r_star_env": "env_steps"}
+"""The metrics known only at the evaluations, and the eval.csv column whose spacing is their resolution."""
+
+
+def eval_spacing(runs, t: str, column: str) -> float:
+    """The resolution of a quantised metric on terrain t: the largest median spacing of `column` between
+    consecutive evaluations of t's runs (0 without two evaluations)."""
+    gaps = [float(np.median(np.diff(np.sort(r.ev(column))))) for r in runs if r.terrain == t and len(r.evals) > 1]
+    return max(gaps, default=0.0)
+
+
+def _cell(a_values: dict, n_runs: int, n_boot: int, name: str, quantum: float = 0.0) -> dict:
     x = np.array([v for v, _ in a_values.values()], dtype=np.float64)
     n_cens = sum(c for _, c in a_values.values())
-    mean, lo, hi = S.mean_ci(x, name, n_boot) if x.size else (math.nan, math.nan, math.nan)
+    mean, lo, hi = S.mean_ci(x, name, n_boot, quantum=quantum) if x.size else (math.nan, math.nan, math.nan)
     return dict(n=int(x.size), n_runs=n_runs, n_censored=int(n_cens), mean=mean,
                 std=float(x.std(ddof=1)) if x.size > 1 else math.nan, ci_lo=lo, ci_hi=hi,
                 bound=">" if n_cens else "=")
@@ -271,11 +290,13 @@ def analyse(runs, r_star_fraction: float = R_STAR_FRACTION, final_evals: int = F
                                 else math.nan)
         per_run.append(row)
     a = Analysis(runs, budget, K, r_star_fraction, final_evals, n_boot, r_star, per_run, {}, variants, terrains)
+    a.quantum = {(t, key): eval_spacing(runs, t, col) for t in terrains for key, col in QUANTISED.items()}
     for v in variants:
         for t in terrains:
             n_runs = sum((p["variant"], p["terrain"]) == (v, t) for p in per_run)
             for key in METRICS if n_runs else ():
-                a.cells[v, t, key] = _cell(a.values(v, t, key), n_runs, n_boot, f"{v}/{t}/{key}")
+                a.cells[v, t, key] = _cell(a.values(v, t, key), n_runs, n_boot, f"{v}/{t}/{key}",
+                                           a.quantum.get((t, key), 0.0))
     return a
 
 
@@ -357,10 +378,13 @@ SIGNS = {stat_diff: (1, -1), stat_pct: (1, -1), stat_pct_of_means: (1, -1), stat
 
 
 def compare(a: Analysis, variants, terrains, key: str, stat=stat_diff, min_terrains: int = 1,
-            need=()) -> dict:
+            need=(), unpaired: bool = False) -> dict:
     """stat over the terrains where every variant (and every one in `need`)
-    has data, paired by seed: estimate, 95 % interval, bound, seeds and terrains."""
+    has data, paired by seed (or, unpaired, each variant's seeds resampled on their own, over the
+    same seeds): estimate, 95 % interval (`stats.bootstrap`: Satterthwaite df, the quantisation rule
+    for a quantised metric), bound, seeds and terrains."""
     name = f"{stat.__name__}/{key}/{','.join(variants)}/{','.join(terrains)}/{','.join(need)}"
+    name += "/unpaired" if unpaired else ""
     if name in a.cache:
         return a.cache[name]
     groups, cens, used, n_pairs = [], [False] * len(variants), [], []
@@ -373,11 +397,12 @@ def compare(a: Analysis, variants, terrains, key: str, stat=stat_diff, min_terra
             used.append(t)
             n_pairs.append(len(seeds))
     if len(used) < max(1, min_terrains):
-        res = dict(estimate=math.nan, lo=math.nan, hi=math.nan, bound="=", n_min=0, terrains=used, n_pairs=n_pairs)
+        res = dict(estimate=math.nan, lo=math.nan, hi=math.nan, bound="=", n_min=0, se=math.nan, df=math.nan,
+                   widen_lo=0.0, widen_hi=0.0, terrains=used, n_pairs=n_pairs)
     else:
-        est, lo, hi, n_min = S.bootstrap(groups, stat, name, a.n_boot)
-        res = dict(estimate=est, lo=lo, hi=hi, bound=S.bound(cens, SIGNS[stat]), n_min=n_min, terrains=used,
-                   n_pairs=n_pairs)
+        iv = S.bootstrap(groups, stat, name, a.n_boot, paired=not unpaired,
+                         quanta=[a.quantum.get((t, key), 0.0) for t in used])
+        res = dict(iv, bound=S.bound(cens, SIGNS[stat]), terrains=used, n_pairs=n_pairs)
     a.cache[name] = res
     return res
 
@@ -393,11 +418,11 @@ def differences(a: Analysis) -> list[dict]:
                 c = compare(a, (x, y), (t,), key)
                 if not np.isfinite(c["estimate"]):
                     continue
-                v, why = S.verdict(c["estimate"], c["lo"], c["hi"], c["bound"], +1, c["n_min"])
+                v, why, _ = S.verdict(c, c["bound"], +1)
                 out.append(dict(terrain=t, metric=key, comparison=f"{x} - {y}", n_pairs=c["n_min"],
                                 diff=c["estimate"], ci_lo=c["lo"], ci_hi=c["hi"], bound=c["bound"],
                                 sign="+" if v == S.SUPPORTED else "-" if v == S.CONTRADICTED else "open",
-                                why=why.replace(", opposite sign", "")))
+                                why=why.replace(" on the other side", "").replace(" on the paper's side", "")))
     return out
 
 
@@ -434,12 +459,30 @@ def table2(a: Analysis) -> list[dict]:
             # ours: the paired estimate over the seeds both variants have, the one the interval is
             # about (it equals the mean of `vals` when the seed sets are equal)
             ours = c["estimate"] if np.isfinite(c["estimate"]) else float(np.mean(vals)) if vals else math.nan
+            u = compare(a, ("ecim", "ppo"), tuple(ts), key, stat_pct, unpaired=True)
             out.append(dict(metric=label, key=key, group=g, ours=ours,
-                            ci_lo=c["lo"], ci_hi=c["hi"], bound=c["bound"], n_min=c["n_min"],
+                            ci_lo=c["lo"], ci_hi=c["hi"], bound=c["bound"], n_min=c["n_min"], df=c["df"],
+                            se=c["se"], widen_lo=c["widen_lo"], widen_hi=c["widen_hi"],
+                            ci_lo_unpaired=u["lo"], ci_hi_unpaired=u["hi"], df_unpaired=u["df"],
+                            pair_correlation=pair_correlation(a, key, ts),
                             ours_min=min(vals, default=math.nan), ours_max=max(vals, default=math.nan),
                             terrains=" ".join(ts),
                             paper="..".join(pv) if isinstance(pv, tuple) else pv))
     return out
+
+
+def pair_correlation(a: Analysis, key: str, terrains, variants=("ecim", "ppo")) -> float:
+    """Correlation of the two variants' values over their seed pairs once each terrain's means are
+    removed: how alike a pair's runs are beyond their terrain (NaN with fewer than 2 pairs on some)."""
+    x, y = [], []
+    for t in terrains:
+        X, _, seeds = paired(a, variants, t, key)
+        if len(seeds) > 1:
+            x += list(X[0] - X[0].mean())
+            y += list(X[1] - X[1].mean())
+    x, y = np.array(x), np.array(y)
+    den = math.sqrt(float(np.sum(x * x) * np.sum(y * y)))
+    return float(np.sum(x * y)) / den if x.size > 2 and den > 0 else math.nan
 
 
 def attribution(a: Analysis, module: str, key: str) -> dict:

@@ -50,6 +50,7 @@ from .analysis import METRICS, NA, Analysis, fmt, interval_text, signed
 from ..files import atomic_write_bytes, atomic_write_text, write_csv
 from .report_claims import claims
 from .report_figures import figures
+from .report_rules import definitions, pairing_table
 from .report_runs import load_runs
 
 
@@ -168,11 +169,7 @@ def curriculum_section(a: Analysis, diffs: list[dict], figure: bool) -> list[str
 
 
 def _verdict_text(c: dict) -> str:
-    """A claim's verdict; "supported" is the direction only, so where the paper's figure lies outside our
-    interval the text says so."""
-    if c["verdict"] == "supported":
-        return ("**direction supported**; the paper's size is outside our interval"
-                if c.get("paper_in_interval") == "no" else "**supported**")
+    """A claim's verdict, in bold, with its reason."""
     return f"**{c['verdict']}** ({c['why']})"
 
 
@@ -292,13 +289,11 @@ def render_markdown(a: Analysis, figure_names, claim_rows: list[dict], diffs: li
           "* Beside the paper: Pitch in rad, Acc in g, Torque as a fraction of 80 N·m; SI values in their own rows. "
           "Terrain level: the curriculum's mean row of the training robots over the final iterations "
           "(medium and complex terrains; flat ground's rows are one plane).",
-          f"* Cells: `mean [95 % interval] (paper)` over seeds: mean +- Student's t (n - 1 degrees of freedom) x the "
-          f"bootstrap standard error (every resample enumerated where there are at most {A.S.EXACT_MAX:,}: "
-          f"n^n for n seeds, 27 for three; else {a.n_boot} seeded random ones); `(1 seed)`: "
-          f"an anecdote, no interval; `{NA}` = no data. Tables 2, 8 and 9 use the paper's six terrains only; "
+          "* Tables 2, 8 and 9 use the paper's six terrains only; "
           f"a figure over several terrains (Tables 2, 8 and 9, Sec. 4.4.1's averages, the claims built on them) "
           f"takes a terrain only with at least {A.MIN_SEEDS_ACROSS} seed pairs (seeds, for one variant's Std) "
-          f"when some terrain has that many; with fewer, its own tables show it as an anecdote.", ""]
+          f"when some terrain has that many; with fewer, its own tables show it as an anecdote."]
+    L += definitions(a) + [""]
     L += list(served_lines)
     for v in a.variants:
         L += [f"## Table {A.TABLE_NO[v]}: {A.PAPER_NAME[v]} (ours (paper))", ""] + variant_table(a, v) + [""]
@@ -309,7 +304,7 @@ def render_markdown(a: Analysis, figure_names, claim_rows: list[dict], diffs: li
     L += difference_tables(a, diffs)
     L += ["## Table 2: ECIM vs PPO, % change by terrain group (ours [95 % interval] (paper))", "",
           "Simple: Flat; Medium: Slope, Rough; Complex: Stairs Up/Down, Stepping Stones (with the min..max over its "
-          "terrains). % change = 100 (ECIM - PPO) / |PPO| on the means over the seeds both have (each terrain of the range too); negative is better except for reward. "
+          "terrains). % change = 100 (ECIM - PPO) / |PPO| on the means over the seeds both have (the one %-change estimator; each terrain of the range too); negative is better except for reward. "
           "Joint Acceleration RMS is eq. (20)'s (`joint_acc_rms_si`), as the paper's row names it; the last row is "
           "the base Acc RMS of eq. (24), which Table 2 does not have.", ""]
     t2, body = A.table2(a), []
@@ -324,6 +319,7 @@ def render_markdown(a: Analysis, figure_names, claim_rows: list[dict], diffs: li
             cells.append(f"{ours} ({r['paper'] if r['paper'] is not None else NA})")
         body.append([label] + cells)
     L += _md_table(["Metric", "Simple", "Medium", "Complex", "Overall"], body) + [""]
+    L += pairing_table(t2)
     L += ["Sign test over every seed pair on every terrain (a count that needs no interval): in how many pairs "
           "ECIM's value is below PPO's (ties, pairs with a censored value and pairs of runs of unequal length left "
           "out), and the exact two-sided p.",
@@ -355,25 +351,21 @@ def render_markdown(a: Analysis, figure_names, claim_rows: list[dict], diffs: li
           "Fig. 5 is the learning curve: evaluation reward against env steps, mean over seeds with the min..max band "
           "of the seeds, R* dashed.", ""] + [f"![{n}](figures/{n})" for n in figure_names] + [""]
     L += ["## Paper claim vs measured", "",
-          "Each claim is tested on its direction at our budget, with the paired-by-seed 95 % bootstrap interval of "
-          "the difference it states: **supported** when the interval excludes zero on the paper's side, "
-          "**contradicted** when it excludes zero on the other side, **not resolved** when it spans zero, when a "
-          "censored Steps-to-R* leaves only a bound, with one seed (an anecdote) or without the data. \"Paper in "
-          "interval\": whether the paper's figure lies in our interval. Each claim is tested at 95 %, so among many "
-          "some pass by chance: p is the two-sided p of its t interval (the largest of its parts' for a claim made "
-          "of several), \"Holm\" that p adjusted over all the claims (Holm's step-down), and the last column the "
-          "verdict that survives it. **These verdicts hold at this budget only; below the paper's budget they are "
-          "not evidence for or against the paper.**", ""]
-    L += _md_table(["#", "Claim", "Where", "Paper", "Ours [95 % interval]", "Terrains", "Seeds", "Paper in interval",
-                    "Verdict", "p", "Holm", "After Holm"],
+          "Each claim is tested at our budget with the paired-by-seed 95 % interval of the quantity it states, "
+          "on one scale with the paper's (a % of the reference variant) where it states a size; the verdicts "
+          "(supported, direction only, size excluded, contradicted, open, not testable), df, p and Holm's "
+          "adjustment are those of the definitions above. \"Paper in interval\": whether the paper's size lies "
+          "in our interval. **These verdicts hold at this budget only; below the paper's budget they are not "
+          "evidence for or against the paper.**", ""]
+    L += _md_table(["#", "Claim", "Where", "Paper", "Ours [95 % interval]", "Terrains", "Seeds", "df",
+                    "Paper in interval", "Verdict", "p", "Holm", "After Holm"],
                    [[str(i + 1), c["claim"], c["where"], c["paper"], c["ours"], c["terrains"], c["seeds"],
-                     c["paper_in_interval"], _verdict_text(c), A.fmt(c["p"], "{:.3f}"), A.fmt(c["holm_p"], "{:.3f}"),
-                     c["holm_verdict"]] for i, c in enumerate(claim_rows)]) + [""]
-    n = {v: sum(c["verdict"] == v for c in claim_rows) for v in ("supported", "contradicted", "not resolved")}
-    h = {v: sum(c["holm_verdict"] == v for c in claim_rows) for v in ("supported", "contradicted")}
-    L += [f"{len(claim_rows)} claims: {n['supported']} supported, {n['contradicted']} contradicted, "
-          f"{n['not resolved']} not resolved; after Holm's adjustment {h['supported']} supported, "
-          f"{h['contradicted']} contradicted.", ""]
+                     A.fmt(c["df"], "{:.1f}"), c["paper_in_interval"], _verdict_text(c), A.fmt(c["p"], "{:.3f}"),
+                     A.fmt(c["holm_p"], "{:.3f}"), c["holm_verdict"]] for i, c in enumerate(claim_rows)]) + [""]
+    n = {v: sum(c["verdict"] == v for c in claim_rows) for v in A.S.VERDICTS}
+    h = {v: sum(c["holm_verdict"] == v for c in claim_rows) for v in A.S.VERDICTS}
+    L += [f"{len(claim_rows)} claims: " + ", ".join(f"{n[v]} {v}" for v in A.S.VERDICTS)
+          + "; after Holm's adjustment " + ", ".join(f"{h[v]} {v}" for v in A.S.VERDICTS[:4]) + ".", ""]
     return "\n".join(L)
 
 
@@ -428,7 +420,7 @@ SENSITIVITY_WINDOWS = (1, 2, 3)
 def window_sensitivity(runs, claim_rows: list[dict], r_star_fraction: float, k_window, n_boot: int) -> list[dict]:
     """Each claim resolved (after Holm or not) in `claim_rows`, under every final window of
     SENSITIVITY_WINDOWS: its figure, verdict and Holm-adjusted verdict."""
-    resolved = [i for i, c in enumerate(claim_rows) if c["verdict"] != "not resolved"]
+    resolved = [i for i, c in enumerate(claim_rows) if c["verdict"] not in (A.S.OPEN, A.S.NOT_TESTABLE)]
     if not resolved:
         return []
     under = {k: claims(A.analyse(runs, r_star_fraction, k, k_window, n_boot)) for k in SENSITIVITY_WINDOWS}

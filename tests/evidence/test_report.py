@@ -28,6 +28,7 @@ import pytest
 
 from ecim_ref.evidence import analysis as A
 from ecim_ref.evidence import report as R
+from ecim_ref.evidence import stats as S
 from ecim_ref.evidence.report_runs import load_runs
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -126,9 +127,10 @@ def test_final_return_r_star_and_censored_steps_by_hand(results):
     summ = {(r["variant"], r["terrain"], r["metric"]): r for r in _csv(root / "report/tables/summary.csv")}
     s = summ["ppo", "flat", "steps_to_r_star"]
     assert (float(s["mean"]), s["n"], s["n_censored"], s["bound"]) == (38, "2", "1", ">")
-    # 36, 40: 38 +- t_1 (12.706) x s / sqrt(2) (2) = 38 +- 25.4 (the bootstrap se within 3 %)
-    assert 38 - float(s["ci_lo"]) == pytest.approx(25.41, rel=0.03) and s["paper"] == "1241.42"
-    assert float(s["ci_hi"]) - 38 == pytest.approx(38 - float(s["ci_lo"]))
+    # 36, 40: 38 +- t_1 (12.706) x s / sqrt(2) (2) = 38 +- 25.4, and below that the evaluation spacing 2 (the
+    # quantisation rule: a true value lies in (x - 2, x])
+    assert float(s["ci_hi"]) - 38 == pytest.approx(25.41, rel=1e-3) and s["paper"] == "1241.42"
+    assert 38 - float(s["ci_lo"]) == pytest.approx(25.41 + 2, rel=1e-3)
     # the window's mean of the other metrics: pitch (0.10 - 0.01 + 0.10 + 0.01) / 2
     assert float(rows["ppo", "flat", "1"]["pitch_rms"]) == pytest.approx(0.10)
 
@@ -137,11 +139,11 @@ def test_tables_hold_hand_computed_values(results):
     root, md = results
     text = md.read_text()
     # Table 3 (PPO), Flat: Pitch RMS 0.10, 0.12: 0.11 +- t_1 (12.706) x 0.01 = [-0.0171, 0.2371], paper 0.0862;
-    # Steps 40 (censored), 36: "> 38.0", 38 +- 12.706 x 2 = [12.6, 63.4] (the bootstrap se within 1 %)
+    # Steps 40 (censored), 36: "> 38.0", 38 +- 12.706 x 2, less the spacing 2 below = [10.6, 63.4]
     lo, hi = _cell(text, "| Pitch RMS [rad] | 0.1100 [", " (0.0862) |")
     assert lo == pytest.approx(-0.0171, abs=2e-3) and hi == pytest.approx(0.2371, abs=2e-3)
     lo, hi = _cell(text, "| Steps-to-R* [iterations] | > 38.0 [", " (1/2 censored) (1241.42) |")
-    assert lo == pytest.approx(12.6, abs=0.5) and hi == pytest.approx(63.4, abs=0.5)
+    assert lo == pytest.approx(10.6, abs=0.05) and hi == pytest.approx(63.4, abs=0.05)
     # Table 8: AG(MCRF, Pitch) = ecim - minus_mcrf on flat = 0.06 - 0.08; paired by seed: -0.03, -0.01
     t8 = {(r["module"], r["metric"]): r for r in _csv(root / "report/tables/table8.csv")}
     # -0.02 +- 12.706 x 0.01
@@ -177,16 +179,17 @@ def test_paired_differences_by_hand(results):
     # reward on rough: 0.9 - 0.975, 1.3 - 1.175 -> 0.025 +- 12.706 x 0.1: spans zero
     r = d["rough", "reward", "ecim - ppo"]
     assert float(r["ci_hi"]) - 0.025 == pytest.approx(1.2706, rel=0.01)
-    assert r["sign"] == "open" and r["why"] == "interval spans zero"
+    assert r["sign"] == "open" and r["why"] == "interval holds zero"
     # steps on flat: 22 - 40 (ppo censored), 24 - 36: -15 +- 12.706 x 3, an upper bound that spans zero
     r = d["flat", "steps_to_r_star", "ecim - ppo"]
     assert (float(r["diff"]), r["bound"], r["sign"]) == (-15, "<", "open")
-    # the ablation minus ECIM: Steps 40 - 22, 40 - 24 = +17 +- 12.706 x 1 = [4.3, 29.7], a lower bound (the
-    # ablation is censored): it excludes zero, but a censored seed leaves it open
+    # the ablation minus ECIM: Steps 40 - 22, 40 - 24 = +17 +- 12.706 x 1, widened by the spacing 2 on each side
+    # (both variants' values are quantised): [2.3, 31.7], a lower bound (the ablation is censored): it
+    # excludes zero, but a censored seed leaves it open
     r = d["flat", "steps_to_r_star", "ecim_minus_mcrf - ecim"]
     assert (float(r["diff"]), r["bound"], r["sign"]) == (17, ">", "open")
     assert r["why"] == "censored seeds: only a bound is known"
-    assert float(r["ci_lo"]) == pytest.approx(17 - 12.706, rel=0.02)
+    assert float(r["ci_lo"]) == pytest.approx(17 - 12.706 - 2, rel=1e-3)
     assert ("rough", "reward", "ecim_minus_mcrf - ecim") not in d  # no minus-MCRF runs on rough
     assert "### Rough" in md.read_text() and "| Metric | ecim - ppo | ecim_minus_mcrf - ecim |" in md.read_text()
 
@@ -197,7 +200,9 @@ def test_missing_cells_show_a_dash_and_only_present_terrains_are_columns(results
     assert "| Metric | Flat | Rough |" in text and "Stairs Up |" not in text
     t6 = text.split("## Table 6: ECIM_minus_MCRF")[1].split("## ")[0]
     assert "| Pitch RMS [rad] | 0.0800 [0.0800, 0.0800] (0.0618) | — (0.0621) |" in t6
-    assert "> 40.0 [40.0, 40.0] (2/2 censored) (942.38)" in t6  # never reached: censored, not dropped
+    # never reached: censored, not dropped; 40, 40 leave no zero-width interval (the quantisation rule): below by
+    # the spacing 2, and each seed's rounding variance 2^2 / 12 gives se = sqrt(4 / 12 / 2): 40 - 2 - 12.706 se
+    assert "> 40.0 [32.8, 45.2] (2/2 censored) (942.38)" in t6
     assert "Table 5" not in text and "Table 7" not in text
 
 
@@ -209,22 +214,28 @@ def test_claims_have_verdicts_from_intervals(results):
     assert "98,304,000" in lines[2] and "**This is not a reproduction of the paper's numbers" in lines[2]
     claims = {r["claim"]: r for r in _csv(md.parent / "tables/claims.csv")}
     flat = claims["ECIM's reward is higher than PPO's on Flat"]  # higher in both seeds, but 2 seeds resolve little
-    assert (flat["verdict"], flat["seeds"], flat["paper"]) == ("not resolved", "2", "ECIM > PPO (simple: +10.5 %)")
+    assert (flat["verdict"], flat["seeds"], flat["paper"]) == ("open", "2", "ECIM > PPO (simple: +10.5 %)")
+    assert flat["ours"].startswith("+11.6 [") and flat["paper_in_interval"] == "yes"  # 100 x 0.125 / 1.075 %
     rough = claims["ECIM's reward is higher than PPO's on Rough"]
-    assert (rough["verdict"], rough["why"]) == ("not resolved", "interval spans zero")
-    # pitch is lower for ECIM in every seed pair on both terrains: -55.4 %, its se from the flat (2.952, above)
-    # and rough (0.843) replicates: 12.706 x sqrt(2) x sqrt(2.952^2 + 0.843^2) / 2 = 27.6, so [-83.0, -27.8]:
-    # supported, and -26.3 % is (just) not in our interval
+    assert (rough["verdict"], rough["why"]) == ("open", "interval holds zero and the paper's size")
+    # pitch is lower for ECIM in every seed pair on both terrains: -55.4 %; the flat % replicates have sd
+    # 2.952 (Table 2 below), rough's -66.67, -65.38, -64.29 with 1/4, 1/2, 1/4 sd 0.841, so the components
+    # are v = (1/2)^2 x 2 sd^2 = 4.357 and 0.354 and Satterthwaite's df = 4.711^2 / (4.357^2 + 0.354^2) = 1.16,
+    # not the fewest seeds' 1: [-75.4, -35.5], which excludes zero and the paper's -26.3 %: direction only
     pitch = claims["Table 2 overall Pitch Angle RMS: ECIM vs PPO -26.3 %"]
-    assert (pitch["verdict"], pitch["paper_in_interval"]) == ("supported", "no")
+    assert (pitch["verdict"], pitch["paper_in_interval"]) == ("direction only", "no")
+    assert float(pitch["df"]) == pytest.approx(1.162, abs=1e-3) and pitch["ours"] == "-55.4 [-75.4, -35.5] %"
+    torque = claims["Table 2 overall Torque RMS: ECIM vs PPO -15.8 %"]  # -18.6 [-33.1, -4.0] holds -15.8
+    assert (torque["verdict"], torque["paper_in_interval"]) == ("supported", "yes")
     # average Steps-to-R*: both sides have censored seeds, so only a bound is known in neither direction
     steps = claims["ECIM's average Steps-to-R* is 35.2 % below PPO's"]
-    assert steps["verdict"] == "not resolved" and steps["ours"].startswith("-")
-    # +0.03, +0.01: +0.02 +- 12.706 x 0.01 spans zero
-    assert claims["ECIM_minus_MCRF's average Pitch RMS is above ECIM's"]["verdict"] == "not resolved"
+    assert steps["verdict"] == "open" and steps["ours"].startswith("-")
+    # +0.03, +0.01 over ECIM's 0.06: +33.3 % of ECIM's, the paper's +13.1 % of its ECIM's (0.0620 vs 0.0548)
+    mp = claims["ECIM_minus_MCRF's average Pitch RMS is above ECIM's"]
+    assert mp["verdict"] == "open" and mp["ours"].startswith("+33.3 [") and "= +13.1 % of ECIM's" in mp["paper"]
     mcrf = claims["MCRF has the strongest AG on Pitch RMS (most negative)"]
-    assert (mcrf["verdict"], mcrf["why"]) == ("not resolved", "no data")  # needs the AECPOM and IMDEEM ablations
-    assert {c["verdict"] for c in claims.values()} <= {"supported", "contradicted", "not resolved"}
+    assert (mcrf["verdict"], mcrf["why"]) == ("not testable", "no data")  # needs the AECPOM and IMDEEM ablations
+    assert {c["verdict"] for c in claims.values()} <= set(S.VERDICTS)
     assert "not evidence" in md.read_text()
 
 
@@ -262,8 +273,8 @@ def test_one_seed_is_an_anecdote(tmp_path):
     assert "1 seed per variant and terrain: every number below is an anecdote" in md
     assert "| Pitch RMS [rad] | 0.1000 (1 seed) (0.0862) |" in md and "1 seed: anecdote" in md
     claims = _csv(tmp_path / "report/tables/claims.csv")
-    assert {c["verdict"] for c in claims} == {"not resolved"}
-    assert {c["why"] for c in claims} <= {"1 seed: anecdote", "no data"}
+    assert {c["verdict"] for c in claims} == {"not testable"}
+    assert all(c["why"] in ("1 seed: anecdote", "no data") or c["why"].startswith("no Std of ") for c in claims)
 
 
 def test_missing_variants_and_terrains(tmp_path):
@@ -399,7 +410,10 @@ def test_the_cross_terrain_std_claim_compares_over_the_terrains_both_variants_ha
     R.build_report(tmp_path, final_evals=FINAL)
     row = next(r for r in _csv(tmp_path / "report/tables/claims.csv")
                if r["claim"] == "ECIM has the lowest cross-terrain Std of Pitch RMS")
-    assert row["ours"] == "ppo 0.0100, ecim 0.0075" and row["terrains"] == "flat, rough"
+    assert row["ours"].startswith("ppo 0.0100, ecim 0.0075; ") and row["terrains"] == "flat, rough"
+    # the claim names every variant of the paper: with no Std of the ablations it is not testable, never
+    # silently ECIM against PPO alone (ECIM's 0.0075 below PPO's 0.0100 would otherwise be judged)
+    assert (row["verdict"], row["why"]) == ("not testable", "no Std of ecim_minus_aecpom over two terrains")
 
 
 def test_a_terrain_with_one_seed_pair_stays_out_of_the_figures_over_terrains(tmp_path):
@@ -426,12 +440,13 @@ def test_a_terrain_with_one_seed_pair_stays_out_of_the_figures_over_terrains(tmp
     assert complex_["terrains"] == "stairs_up" and complex_["n_min"] == 1  # alone, it is the anecdote
 
 
-def test_a_claims_figure_is_read_from_the_number_its_text_starts_with():
-    from ecim_ref.evidence.report_claims import _in
-    c = dict(lo=0.01, hi=0.02)
-    assert _in("+0.0170, +25.0 % (0.0849 vs 0.0679)", c) == "yes"  # the trailing comma is no obstacle
-    assert _in("+0.0072 (0.0620 vs 0.0548)", c) == "no" and _in("-26.6", dict(lo=-30.0, hi=-20.0)) == "yes"
-    assert _in("ECIM > PPO", c) == "—" and _in("+0.0170", dict(lo=float("nan"), hi=0.02)) == "—"
+def test_the_papers_size_is_a_range_on_our_scale():
+    from ecim_ref.evidence.report_claims import paper_range, size_text
+    assert paper_range("-26.6") == (-26.6, -26.6) and paper_range(("+11.1", "+11.8")) == (11.1, 11.8)
+    c = dict(lo=10.0, hi=11.5)
+    assert size_text(c, (11.1, 11.8)) == "yes" and size_text(c, (12.0, 13.0)) == "no"  # a range: any of it
+    assert size_text(c, None) == "—" and size_text(c, S.NO_SCALE) == "no common scale"
+    assert size_text(dict(lo=float("nan"), hi=1.0), (0.5, 0.5)) == "—"
 
 
 def test_every_claim_has_its_p_and_holms_adjustment(results):
@@ -444,7 +459,7 @@ def test_every_claim_has_its_p_and_holms_adjustment(results):
     m = len(finite)
     assert min(h for _, h in finite) == pytest.approx(min(1.0, m * min(p for p, _ in finite)))
     for r in rows:  # a verdict survives Holm only below 0.05
-        if r["holm_verdict"] != "not resolved":
+        if r["holm_verdict"] not in ("open", "not testable"):
             assert r["holm_verdict"] == r["verdict"] and float(r["holm_p"]) < 0.05
     assert "after Holm's adjustment" in md.read_text()
 
@@ -477,13 +492,9 @@ def test_a_partial_run_is_paired_only_with_a_run_of_its_length(tmp_path):
     assert pairs() == (2, [1, 2])
 
 
-def test_a_supported_direction_with_the_papers_size_outside_says_so():
-    base = dict(verdict="supported", why="interval excludes zero")
-    assert R._verdict_text({**base, "paper_in_interval": "no"}) == (
-        "**direction supported**; the paper's size is outside our interval")
-    assert R._verdict_text({**base, "paper_in_interval": "yes"}) == "**supported**"
-    assert R._verdict_text(dict(verdict="not resolved", why="interval spans zero")) == (
-        "**not resolved** (interval spans zero)")
+def test_a_verdict_is_printed_with_its_reason():
+    assert R._verdict_text(dict(verdict="direction only", why="interval excludes zero and the paper's size")) == (
+        "**direction only** (interval excludes zero and the paper's size)")
 
 
 def test_resolved_claims_are_shown_under_the_last_1_2_and_3_evaluations(tmp_path):
@@ -503,7 +514,7 @@ def test_no_resolved_claim_means_no_sensitivity_section(tmp_path):
     for v in ("ppo", "ecim"):
         write_run(tmp_path, v, "flat", 1)  # one seed each: anecdotes, nothing resolved
     md = R.build_report(tmp_path, final_evals=FINAL).read_text()
-    assert all(r["verdict"] == "not resolved" for r in _csv(tmp_path / "report/tables/claims.csv"))
+    assert all(r["verdict"] in ("open", "not testable") for r in _csv(tmp_path / "report/tables/claims.csv"))
     assert "Sensitivity to the final window" not in md
 
 
@@ -523,7 +534,8 @@ def test_the_curriculum_terrains_get_their_terrain_level_table(tmp_path, results
     section = md.split("## The curriculum terrains")[1].split("\n## ")[0]
     row = next(x for x in section.splitlines() if x.startswith("| Stairs Up | complex |"))
     assert "| 1.12 [" in row and "| 3.12 [" in row  # mean of 1 and 1.25, of 3 and 3.25
-    assert row.split("|")[-2].strip() == "**+2.00 [+2.00, +2.00]**"  # every seed pair differs by 2: no spread
+    # every seed pair differs by 2: no spread, and a zero-width interval is no certainty (not bold)
+    assert row.split("|")[-2].strip() == "+2.00 [+2.00, +2.00]"
     assert "![terrain_level.png](figures/terrain_level.png)" in section
     rows = [x for x in Path(results[1]).read_text().split("## The curriculum terrains")[1].split("\n## ")[0]
             .splitlines() if x.startswith("| ") and "Terrain" not in x and "---" not in x]
@@ -556,3 +568,30 @@ def test_r_star_takes_only_variants_with_two_seeds(tmp_path):
     a = A.analyse(load_runs(tmp_path), final_evals=FINAL)
     assert a.r_star["rough"] == pytest.approx(0.9 * 1.6)
 
+
+def test_one_estimator_for_a_percent_change(results):
+    """A terrain's % change is the same estimate and interval in Table 2 and in the claims (the ratio of the
+    paired means, its interval from the bootstrap of that ratio): flat's reward, simple group and claim."""
+    root, md = results
+    t2 = {(r["metric"], r["group"]): r for r in _csv(root / "report/tables/table2.csv")}
+    simple = t2["Cumulative Reward (%)", "simple"]
+    claim = next(r for r in _csv(root / "report/tables/claims.csv")
+                 if r["claim"] == "ECIM's reward is higher than PPO's on Flat")
+    text = f"{float(simple['ours']):+.1f} [{float(simple['ci_lo']):+.1f}, {float(simple['ci_hi']):+.1f}] %"
+    assert claim["ours"].startswith(text + ";")
+    assert float(simple["ours"]) == pytest.approx(100 * 0.125 / 1.075)  # (1.2 - 1.075) / 1.075
+
+
+def test_table2_gives_the_unpaired_interval_beside_the_paired_one(results):
+    """Pitch's pairs move together (flat: ECIM 0.05, 0.07 against PPO 0.10, 0.12; rough 0.04, 0.05 against
+    0.12, 0.14), so the unpaired interval is the wider. Their correlation with the terrain means removed:
+    deviations (-1, 1, -0.5, 0.5) and (-1, 1, -1, 1) x 0.01: 3 / sqrt(2.5 x 4) = 0.949."""
+    root, md = results
+    t2 = {(r["metric"], r["group"]): r for r in _csv(root / "report/tables/table2.csv")}
+    r = t2["Pitch Angle RMS (%)", "overall"]
+    paired = float(r["ci_hi"]) - float(r["ci_lo"])
+    unpaired = float(r["ci_hi_unpaired"]) - float(r["ci_lo_unpaired"])
+    assert unpaired > paired > 0 and float(r["pair_correlation"]) == pytest.approx(3 / math.sqrt(10))
+    text = md.read_text()
+    assert "| Metric | Overall | Paired interval (df) | Unpaired interval (df) | Pair correlation |" in text
+    assert "Seed pairs share the seed but nothing else that makes them alike" in text

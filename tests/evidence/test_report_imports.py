@@ -11,7 +11,7 @@ import pytest
 from imports import imports
 
 ROOT = Path(__file__).resolve().parents[2]
-REPORT_SIDE = ("report", "report_claims", "report_figures", "report_runs", "analysis", "stats", "plot",
+REPORT_SIDE = ("report", "report_claims", "report_rules", "report_figures", "report_runs", "analysis", "stats", "plot",
                "paper_audit", "paper_tables")
 """Modules of ecim_ref/evidence/."""
 

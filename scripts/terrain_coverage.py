@@ -1,0 +1,73 @@
+"""Coverage and power of the report's interval over several terrains (Table 2's overall % change),
+by simulation from the committed runs' own levels and spreads.
+
+    python scripts/terrain_coverage.py [EVIDENCE_DIR] [TRIALS]
+
+For each Table 2 metric, each of the paper's terrains t gets PPO's mean m_t and the two variants' seed
+standard deviations s_E,t and s_P,t of EVIDENCE_DIR's finished runs; a trial draws, per terrain, as
+many seed pairs as the runs have (independent normals: the pairs share the seed and nothing else),
+ECIM's mean being m_t (no effect) or m_t (1 + paper / 100) (the paper's overall % change). Each trial's
+interval is the report's (`stats.bootstrap` of `analysis.stat_pct`: se from each terrain's resamples)
+with three choices of degrees of freedom: n_min - 1 (the rule before), Satterthwaite (the report's)
+and sum(n_t - 1) (a fixed-effect model's residual df, which assumes one variance for all terrains);
+and, for the report's df, with PPO's mean held fixed in the resamples (the paired difference over
+PPO's mean, the other % estimator). Printed: the % of trials whose 95 % interval covers the true
+value (nominal 95 %) and, under the paper's effect, the % that exclude zero (the power).
+"""
+import sys
+
+import numpy as np
+
+from ecim_ref.config import PAPER_TERRAINS
+from ecim_ref.evidence import analysis as A
+from ecim_ref.evidence import stats as S
+from ecim_ref.evidence.paper_tables import TABLE2
+from ecim_ref.evidence.report_runs import load_runs
+
+root = sys.argv[1] if len(sys.argv) > 1 else "evidence"
+trials = int(sys.argv[2]) if len(sys.argv) > 2 else 1000
+a = A.analyse([r for r in load_runs(root) if r.finished])
+rng = np.random.default_rng(0)
+
+
+def fixed_denominator(ref):
+    """stat_pct with PPO's mean on each terrain held at `ref` (the paired difference over PPO's mean)."""
+    def stat(ms):
+        d = np.stack([m[..., 0] - m[..., 1] for m in ms], axis=-1)
+        return np.mean(100.0 * d / np.abs(ref), axis=-1)
+    return stat
+
+
+def one(levels, effect):
+    """Whether each interval covers the truth and excludes zero, for one trial."""
+    groups = [np.stack([rng.normal(m * (1 + effect / 100), se_, n), rng.normal(m, sp, n)])
+              for m, se_, sp, n in levels]
+    iv = S.bootstrap(groups, A.stat_pct, "sim", 2000)
+    fixed = S.bootstrap(groups, fixed_denominator(np.array([g[1].mean() for g in groups])), "sim", 2000)
+    n = [g.shape[1] for g in groups]
+    out = {}
+    for name, df, r in (("n_min - 1", min(n) - 1, iv), ("Satterthwaite", iv["df"], iv),
+                        ("sum(n_t - 1)", sum(n) - len(n), iv), ("Satterthwaite, PPO's mean fixed",
+                                                                 fixed["df"], fixed)):
+        half = S.t_quantile(df) * r["se"]
+        lo, hi = r["estimate"] - half, r["estimate"] + half
+        out[name] = (lo <= effect <= hi, lo > 0 or hi < 0)
+    return out
+
+
+print(f"{trials} trials per row; terrains and seed pairs as in {root}'s finished runs\n")
+print("| metric | effect | df rule | covers the truth | excludes zero |\n|---|---|---|---|---|")
+for key, label, pkey in A.TABLE2_ROWS[:4]:
+    levels = []
+    for t in PAPER_TERRAINS:
+        X, _, seeds = A.paired(a, ("ecim", "ppo"), t, key)
+        if len(seeds) > 1:
+            levels.append((X[1].mean(), X[0].std(ddof=1), X[1].std(ddof=1), len(seeds)))
+    for effect in (0.0, float(TABLE2[pkey]["overall"])):
+        hits = [one(levels, effect) for _ in range(trials)]
+        for name in hits[0]:
+            cover = 100 * np.mean([h[name][0] for h in hits])
+            excl = 100 * np.mean([h[name][1] for h in hits])
+            print(f"| {label[:-4]} | {effect:+.1f} % | {name} | {cover:.1f} % | {excl:.1f} % |")
+print(f"\n{len(levels)} terrains; 95 % intervals; a coverage's Monte Carlo se is about "
+      f"{100 * np.sqrt(0.95 * 0.05 / trials):.1f} points")
