@@ -125,17 +125,18 @@ def results_block(runs, tables: Path) -> list[str]:
             texts.append(f"{ours} ({r['paper'] or A.NA})")
         rows.append(f"| {metric.removesuffix(' (%)')} | " + " | ".join(texts) + " |")
     claims = read_csv(tables / "claims.csv")
-    count = {v: sum(c["verdict"] == v for c in claims) for v in ("supported", "contradicted", "not resolved")}
-    holm = {v: sum(c["holm_verdict"] == v for c in claims) for v in ("supported", "contradicted")}
+    from .stats import VERDICTS
+
+    def counted(key: str) -> str:
+        n = {v: sum(c[key] == v for c in claims) for v in VERDICTS}
+        return ", ".join(f"{n[v]} {v}" for v in VERDICTS if n[v])
     return [budget_line(runs), "",
             "ECIM − PPO as a % of PPO's seed mean, with its 95 % interval over the seed pairs, by the paper's "
             "terrain groups (the paper's Table 2 in brackets):", "",
             "| metric | " + " | ".join(head) + " |", "|---|" + "---|" * len(head), *rows, "",
-            f"Of the paper's {len(claims)} claims that the report tests, {count['supported']} are supported, "
-            f"{count['contradicted']} contradicted and {count['not resolved']} not resolved at 95 % "
-            f"({holm['supported']} supported and {holm['contradicted']} contradicted after Holm's adjustment "
-            "over the claims); each claim, every table and figure, and how each number is made: "
-            f"`evidence/{REPORT_NAME}`."]
+            f"Of the paper's {len(claims)} claims that the report tests, at 95 %: {counted('verdict')}; after "
+            f"Holm's adjustment over the claims: {counted('holm_verdict')}. Each claim, every table and figure, "
+            f"and how each number is made: `evidence/{REPORT_NAME}`."]
 
 
 def block_of(text: str, where: str = "the text") -> list[str]:
