@@ -6,8 +6,8 @@ al. 2021, legged_gym's ANYmal C task). Fields carry a one-line docstring each
 
 What the paper leaves open and what we chose: see PAPER_NOTES.md. In short,
 Table 1's "discount factor 0.01, GAE discount factor 0.99" is read as gamma =
-0.99, lambda = 0.95 (legged_gym) and an entropy coefficient (legged_gym's 0.01;
-0.005 after our grid search); its
+0.99, lambda = 0.95 (legged_gym) and an entropy coefficient (0.005: legged_gym's
+0.01 collapsed one flat seed of three); its
 batch of 98304 = 4096 x 24 is legged_gym's; the paper's text says 2048 robots,
 which the `paper` budget uses (2048 x 24 = 49152 per iteration).
 
@@ -200,7 +200,7 @@ class PPOConfig:
     use_clipped_value_loss: bool = True
     """clip the value loss as rsl_rl does."""
     entropy_coef: NonNegative = 0.005
-    """constant entropy bonus of plain PPO (legged_gym's 0.01 lost to 0.005 in the grid search, PAPER_NOTES.md)."""
+    """constant entropy bonus of plain PPO (legged_gym's 0.01 collapsed one flat seed of three, PAPER_NOTES.md)."""
     num_learning_epochs: AtLeastOne = 5
     """epochs per update (Table 1)."""
     num_mini_batches: AtLeastOne = 4

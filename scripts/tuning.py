@@ -173,9 +173,16 @@ def cmd_table(args) -> int:
     root = Path(args.root)
     rows = all_rows(root)
     ref = point_row(root, f"ppo_entropy{c_ppo():g}", variant="ppo")
+    if ref is None and (ROOT_DIR / "evidence" / "runs" / "ppo" / "flat").is_dir():  # the evidence set's PPO
+        ref = point_row(ROOT_DIR / "evidence", "", variant="ppo")
+        if ref:
+            ref["point"] = f"ppo (evidence set, entropy {c_ppo():g})"
+    other = point_row(root, "ppo_entropy0.01", variant="ppo") if c_ppo() != 0.01 else None
+    if other:
+        other["point"] = "ppo_entropy0.01 (step 0, not kept)"
     lines = ["| point | seeds | final reward [95 % t] | pitch RMS | joint acc. RMS | torque RMS | int/ext | "
              "int. adv. var. | MCRF grad. ratio | beta/c_PPO first, last 100 |", "|" + "---|" * 10]
-    for r in ([ref] if ref else []) + list(rows.values()):
+    for r in [x for x in (ref, other) if x] + list(rows.values()):
         lines.append(f"| {r['point']} | {r['seeds']} | {r['reward']:.2f} [{_fmt(r['lo'], '{:.2f}')}, "
                      f"{_fmt(r['hi'], '{:.2f}')}] | {r['pitch_rms']:.4f} | {r['joint_acc_rms_si']:.1f} | "
                      f"{r['torque_rms_si']:.2f} | {_fmt(r['int_ext_ratio'])} | {_fmt(r['int_adv_var_share'])} | "
