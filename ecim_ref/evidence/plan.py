@@ -146,15 +146,16 @@ ALL = Plan(waves=per_terrain({t: C.VARIANTS for t in PAPER_TERRAINS}), seeds=1,
 PAPER = Plan(waves=(Wave({"flat": PAIR}),
                     *(Wave({t: PAIR}, optional=True) for t in PAPER_TERRAINS if t != "flat")),
              seeds=3, overrides=("ppo.actor_hidden=128,64,32", "ppo.critic_hidden=128,64,32"),
-             terrain_overrides={"flat": C.LEGGED_GYM_FLAT}, keep_policy_at={"flat": (500, 1000)}, hours=(26, 0))
+             terrain_overrides={"flat": C.LEGGED_GYM_FLAT}, keep_policy_at={"flat": (500, 1000)}, hours=(21, 0))
 """The paper's own budget (Sec. 4.1: 2048 robots x 24 steps x 2000 iterations, evaluated every 50), PPO and
 ECIM with seeds 1-3, flat ground first: the evidence set's flat configuration (legged_gym's flat-ground
 settings, the 128-64-32 networks) at the paper's samples. Every run also keeps its slim policy at
 iterations 500 and 1000, so the same runs are measured at 25 % and 50 % of the budget. ECIM takes
 config.ECIMConfig's defaults: the weights the second search (docs/tuning_protocol.md) chooses, so its runs
 wait for them (`--variants ppo` trains PPO's meanwhile). The other five terrains follow on the grid new
-runs use (optional waves, no estimate yet). Hours: the flat pair's 2 x the standard runs' iteration (PPO
-3.4 s, ECIM 4.5 s at 1024 robots) x 2000 x 3 seeds, before a measurement."""
+runs use (optional waves, no estimate yet). Hours: PPO seed 1's first 50 iterations (5.39 s each, 2-core AMD
+EPYC, 2026-12-25) x 2000, and ECIM's at the standard budget's 1.32 x PPO's, for three pairs
+(evidence/README.md, "The paper budget's estimate")."""
 PLANS = {
     "smoke": Plan(waves=per_terrain({"flat": PAIR, "rough": PAIR}), seeds=1, threads=1,
                   terrain_overrides={"flat": C.LEGGED_GYM_FLAT}),
