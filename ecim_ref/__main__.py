@@ -135,7 +135,11 @@ class Bench:
                                 engine=engine, cfg=env_cfg)
             print(f"terrain {r['terrain']}  N={r['num_envs']}  engine {r['engine']} on {r['device']}  "
                   f"T={r['nthread']}  sim_dt={r['sim_dt']:g}  decimation={r['decimation']}")
-            print(f"  environment : {r['env_steps_per_s']:10.0f} policy steps/s")
+            law = " (the torque law inside the engine's step)" if r["fused_law"] else ""
+            print(f"  environment : {r['env_steps_per_s']:10.0f} policy steps/s{law}")
+            if "ref_env_steps_per_s" in r:
+                print(f"  reference   : {r['ref_env_steps_per_s']:10.0f} policy steps/s (the torque law in torch, "
+                      f"one engine call per substep; ratio to raw {r['ref_ratio']:.3f})")
             print(f"  raw {'Batch' if engine == 'batch' else 'engine'}  : {r['raw_policy_steps_per_s']:10.0f} "
                   f"policy steps/s ({r['raw_physics_steps_per_s']:.0f} physics steps/s)")
             print(f"  ratio env/raw: {r['ratio']:.3f}")

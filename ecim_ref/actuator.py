@@ -27,7 +27,9 @@ the figures are in PAPER_NOTES.md ("The plant").
 
 Pure torch, so that both physics engines share it: the task (env.py) calls
 `LaggedPD.torque` before every physics substep and writes the result to the
-model's motor actuators.
+model's motor actuators. On the CPU engine the same law runs inside MuJoCo's
+step instead, in C, bit for bit (fused_actuator.py): one engine call per
+policy step instead of one per substep.
 """
 
 from __future__ import annotations
@@ -50,12 +52,17 @@ class LaggedPD:
         self.tau = torch.zeros(num_envs, num_joints, dtype=dtype, device=device)
         """the torque applied in the last physics step [N, J]."""
 
-    def torque(self, q_target: torch.Tensor, q: torch.Tensor, qdot: torch.Tensor) -> torch.Tensor:
-        """Advance the lag by one physics step and return the torque to apply during it [N, J]."""
+    def torque(self, q_target: torch.Tensor, q: torch.Tensor, qdot: torch.Tensor,
+               ids: torch.Tensor | None = None) -> torch.Tensor:
+        """Advance the lag by one physics step and return the torque to apply during it [N, J]; with `ids`,
+        of those robots only (the inputs and the result are their rows)."""
+        tau = self.tau if ids is None else self.tau[ids]
         tau_cmd = self.kp * (q_target - q) - self.kd * qdot
-        self.tau += self.alpha * (tau_cmd - self.tau)
-        self.tau.clamp_(-self.torque_limit, self.torque_limit)
-        return self.tau
+        tau += self.alpha * (tau_cmd - tau)
+        tau.clamp_(-self.torque_limit, self.torque_limit)
+        if ids is not None:
+            self.tau[ids] = tau
+        return tau
 
     def reset(self, ids: torch.Tensor) -> None:
         """Robots `ids` start with no torque in the lag (a fresh episode)."""

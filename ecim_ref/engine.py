@@ -15,6 +15,10 @@ The interface (`Engine`)
 - `step(nstep) -> unstable [N] bool`: advance every robot by nstep physics
   substeps; the robots whose simulation went unstable are flagged (the task
   resets them);
+- `fused_law`, `step_law(nstep, target, law)`: where `fused_law` is True,
+  nstep substeps under the lagged PD law `law` (actuator.LaggedPD) in one
+  call, the law computed inside MuJoCo's step (fused_actuator.py), bit for
+  bit the same as `law.torque` then `step(1)`, nstep times;
 - `set_geom_friction(ids, geoms, mu)`, `add_body_mass(ids, body, dm)`: per-robot
   model values (domain randomisation);
 - `state_dict()` / `load_state_dict()`: everything a bit-exact resume needs.
@@ -45,6 +49,7 @@ import mujoco.batch as mjb
 import numpy as np
 import torch
 
+from . import fused_actuator
 from .config import ENGINES
 
 MUJOCO_WARNINGS = [0]
@@ -69,6 +74,7 @@ class Engine:
     ctrl: torch.Tensor
     actuator_force: torch.Tensor
     sensordata: torch.Tensor
+    fused_law: bool = False
 
     def reset(self, ids: torch.Tensor, qpos: torch.Tensor, qvel: torch.Tensor) -> None:
         raise NotImplementedError
@@ -112,6 +118,11 @@ class BatchEngine(Engine):
         self.actuator_force, self.sensordata = _view(b.bind("actuator_force")), _view(b.bind("sensordata"))
         self.expected_time = np.zeros(self.num_envs)
         self._friction = self._mass = None
+        self.fused_law = model.nuserdata > 0 and model.nuserdata == fused_actuator.nuserdata(model.nu)
+        if self.fused_law:  # the model carries the lagged PD law's inputs in its userdata
+            self._rows, self._userdata = b.state, _view(b.bind("userdata"))
+            self._rows_before = np.empty_like(self._rows)
+            self.fused_law = fused_actuator.install()
 
     def reset(self, ids: torch.Tensor, qpos: torch.Tensor, qvel: torch.Tensor) -> None:
         idx = ids.cpu().numpy()
@@ -131,6 +142,60 @@ class BatchEngine(Engine):
         unstable |= np.abs(self._time - self.expected_time) > 1e-6  # MuJoCo reset it after a warning
         bad = ~(torch.isfinite(self.qpos).all(-1) & torch.isfinite(self.qvel).all(-1))
         return torch.from_numpy(unstable) | bad
+
+    def step_law(self, nstep: int, target: torch.Tensor, law) -> torch.Tensor:
+        """`nstep` physics substeps towards the joint targets `target` [N, nu] under the lagged PD law `law`
+        (actuator.LaggedPD, whose lagged torques it advances), in one call: MuJoCo computes the law before every
+        substep (fused_actuator.py). Returns unstable [N] bool, as `step`.
+
+        Bit for bit the reference path (`law.torque` before each of nstep `step(1)` calls): a robot flagged
+        unstable here (an error, a reset after a warning, a NaN) is replayed from its state before the call on
+        the reference path (`_replay`), so that it ends as the reference path would have left it; every other
+        robot's substeps are the reference path's. expected_time advances by one physics step at a time, as
+        there."""
+        h, ud = self.model.opt.timestep, self._userdata
+        fused_actuator.arm(ud, law, target, qpos_adr=7, qvel_adr=6)
+        np.copyto(self._rows_before, self._rows)
+        expected_before = self.expected_time.copy()
+        unstable = np.zeros(self.num_envs, dtype=bool)
+        try:
+            self.batch.step(nstep=nstep)
+        except mjb.SimulationError as e:  # those simulations kept their old state
+            unstable[e.ids] = True
+        finally:
+            ud[:, 0] = 0.0  # disarmed: no MuJoCo call outside this one computes the law
+        for _ in range(nstep):
+            self.expected_time += h
+        unstable |= np.abs(self._time - self.expected_time) > 1e-6
+        unstable = torch.from_numpy(unstable) | ~(torch.isfinite(self.qpos).all(-1) & torch.isfinite(self.qvel).all(-1))
+        law.tau.copy_(fused_actuator.lagged_torque(ud))
+        if unstable.any():
+            ids = unstable.nonzero()[:, 0]
+            unstable[ids] = self._replay(ids, nstep, target, law, expected_before)
+        return unstable
+
+    def _replay(self, ids: torch.Tensor, nstep: int, target: torch.Tensor, law, expected_before) -> torch.Tensor:
+        """The reference path for robots `ids` from their state before `step_law`'s call: the law in torch
+        (`law.torque` on their rows), then one `Batch.step` of those robots, nstep times, each followed by
+        `step`'s checks; their flags [len(ids)]."""
+        idx, h = ids.numpy(), self.model.opt.timestep
+        self._rows[idx] = self._rows_before[idx]  # userdata included: disarmed, the lag as before the call
+        self._userdata[ids, 0] = 0.0
+        law.tau[ids] = fused_actuator.lagged_torque(self._userdata)[ids]
+        self.expected_time[idx] = expected_before[idx]
+        flags = torch.zeros(len(idx), dtype=torch.bool)
+        for _ in range(nstep):
+            self.ctrl[ids] = law.torque(target[ids], self.qpos[ids, 7:], self.qvel[ids, 6:], ids=ids)
+            failed = np.zeros(len(idx), dtype=bool)
+            try:
+                self.batch.step(ids=idx, nstep=1)
+            except mjb.SimulationError as e:
+                failed = np.isin(idx, e.ids)
+            self.expected_time[idx] += 1 * h
+            failed |= np.abs(self._time[idx] - self.expected_time[idx]) > 1e-6
+            q, v = self.qpos[ids], self.qvel[ids]
+            flags |= torch.from_numpy(failed) | ~(torch.isfinite(q).all(-1) & torch.isfinite(v).all(-1))
+        return flags
 
     def set_geom_friction(self, ids: torch.Tensor, geoms, mu: torch.Tensor) -> None:
         """Sliding friction of `geoms` in robots `ids`: mu [len(ids), len(geoms)]."""

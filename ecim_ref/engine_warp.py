@@ -156,6 +156,8 @@ class WarpEngine:
     """
 
     _STATE = ("time", "qpos", "qvel", "act", "qacc_warmstart", "ctrl")
+    fused_law = False
+    """The lagged PD law runs in the task's torch, one engine call per substep (no `step_law`)."""
     _STRUCTURAL = ("NEFC", "NJMAX_NNZ", "BROADPHASE", "NARROWPHASE", "CCD")
     """Overflows after which MJWarp dropped constraint rows or contacts: the world is flagged unstable."""
 

@@ -50,7 +50,7 @@ import mujoco
 import numpy as np
 import torch
 
-from . import plant, task
+from . import fused_actuator, plant, task
 from . import terrain as terrain_mod
 from .actuator import LaggedPD
 from .config import EnvConfig
@@ -63,12 +63,15 @@ DEFAULT_JOINT_ANGLES = np.array([0.0, 0.4, -0.8, 0.0, 0.4, -0.8, 0.0, -0.4, 0.8,
 INIT_BASE_HEIGHT = 0.62
 
 
-def load_model(terrain: "terrain_mod.Terrain", cfg: EnvConfig | None = None) -> mujoco.MjModel:
+def load_model(terrain: "terrain_mod.Terrain", cfg: EnvConfig | None = None, nuserdata: int = 0) -> mujoco.MjModel:
     """ANYmal C plus the terrain (a plane for `flat`, else one heightfield), with
-    the feet's contact priority and friction of the module docstring."""
+    the feet's contact priority and friction of the module docstring; `nuserdata`
+    values of userdata per simulation (fused_actuator.py: the lagged PD law's inputs)."""
     cfg = cfg or EnvConfig()
     spec = mujoco.MjSpec.from_file(str(MODEL_PATH))
     plant.apply(spec, cfg)
+    if nuserdata:
+        spec.nuserdata = nuserdata
     if terrain.name == "flat":
         spec.worldbody.add_geom(name="terrain", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05],
                                 contype=1, conaffinity=2, friction=[1.0, 0.005, 0.0001])
@@ -106,8 +109,9 @@ class AnymalEnv:
         self.num_envs, self.device = int(num_envs), torch.device(device)
         self.terrain = terrain_mod.make_terrain(terrain, num_rows=cfg.num_rows, num_cols=cfg.num_cols,
                                                 tile_size=cfg.tile_size, seed=seed)
-        self.model = load_model(self.terrain, cfg)
         engine = resolve_engine(engine, device)  # "auto": warp on a CUDA device, else batch
+        fused = engine == "batch" and cfg.actuator == "lagged_pd" and not record_substeps
+        self.model = load_model(self.terrain, cfg, fused_actuator.nuserdata(NUM_ACTIONS) if fused else 0)
         self.engine = make_engine(engine, self.model, self.num_envs, nthread, "cpu" if engine == "batch" else device)
         self.sim_device, self.record_substeps = self.engine.device, bool(record_substeps)
         self.dt = cfg.sim_dt * cfg.decimation
@@ -308,13 +312,17 @@ class AnymalEnv:
         """`decimation` physics steps towards the joint targets: (unstable [N], substeps or None).
 
         With MuJoCo's position actuators ("pd") the targets go to ctrl and the engine runs all substeps in
-        one call; with the lagged PD law the torque is computed before every substep. `record_substeps`
-        (evaluation) returns every substep's torques and state, and qvel_start, the velocities before the first."""
+        one call; with the lagged PD law the torque is computed before every substep: inside the engine's one
+        call where it can (`Engine.fused_law`, fused_actuator.py), else here, one engine call per substep (the
+        reference path; the same bits). `record_substeps` (evaluation) returns every substep's torques and
+        state, and qvel_start, the velocities before the first."""
         eng, h = self.engine, self.model.opt.timestep
         if self.actuator is None:
             eng.ctrl[:] = target
             if not self.record_substeps:
                 return eng.step(self.cfg.decimation).to(self.sim_device), None
+        elif eng.fused_law and not self.record_substeps:
+            return eng.step_law(self.cfg.decimation, target, self.actuator), None
         unstable = torch.zeros(self.num_envs, dtype=torch.bool, device=self.sim_device)
         rec = {k: [] for k in ("torques", "qpos", "qvel", "sensordata")}
         qvel_start = eng.qvel.clone() if self.record_substeps else None

@@ -35,11 +35,20 @@ def bench_env(terrain: str, num_envs: int, nthread: int, steps: int, warmup: int
     alternating chunks (env, raw, env, raw, ...) so that load from other
     processes on a shared machine falls on both alike. With the lagged PD
     actuator the raw batch holds the pose with MuJoCo's position actuators
-    (the same model and options otherwise): the torque law's Python work
-    before every substep is part of the environment's cost."""
+    (the same model and options otherwise): the torque law's work before
+    every substep is part of the environment's cost. Where the law runs
+    inside the engine's step (`Engine.fused_law`, fused_actuator.py), the
+    reference path (the law in torch, one engine call per substep; the same
+    bits) is timed in the same chunks too (`ref_*`)."""
     cfg = cfg or C.EnvConfig()
     env = AnymalEnv(terrain, num_envs, seed=0, nthread=nthread, device=device, engine=engine, cfg=cfg)
     env.reset()
+    envs = {"env": env}
+    if env.engine.fused_law:
+        ref = AnymalEnv(terrain, num_envs, seed=0, nthread=nthread, device=device, engine=engine, cfg=cfg)
+        ref.engine.fused_law = False
+        ref.reset()
+        envs["ref"] = ref
     zeros = torch.zeros(num_envs, 12, device=device)
     # raw: the same model, options and batch size, constant controls, no Python work
     raw = AnymalEnv(terrain, num_envs, seed=0, nthread=nthread, device=device, engine=engine,
@@ -52,29 +61,30 @@ def bench_env(terrain: str, num_envs: int, nthread: int, steps: int, warmup: int
         raw_step = lambda: batch.step(nstep=dec)  # noqa: E731
     else:
         raw_step = lambda: raw.engine.step(dec)  # noqa: E731
+    steppers = {k: (lambda e=e: e.step(zeros)) for k, e in envs.items()}
+    steppers["raw"] = raw_step
     for _ in range(warmup):
-        env.step(zeros)
-        raw_step()
-    t_env = t_raw = 0.0
+        for f in steppers.values():
+            f()
+    t = dict.fromkeys(steppers, 0.0)
     per = max(1, steps // chunks)
     for _ in range(chunks):
-        _sync(env.sim_device)
-        t0 = time.perf_counter()
-        for _ in range(per):
-            env.step(zeros)
-        _sync(env.sim_device)
-        t1 = time.perf_counter()
-        for _ in range(per):
-            raw_step()
-        _sync(env.sim_device)
-        t2 = time.perf_counter()
-        t_env, t_raw = t_env + t1 - t0, t_raw + t2 - t1
+        for k, f in steppers.items():
+            _sync(env.sim_device)
+            t0 = time.perf_counter()
+            for _ in range(per):
+                f()
+            _sync(env.sim_device)
+            t[k] += time.perf_counter() - t0
     n = per * chunks * num_envs
-    env_rate, raw_rate = n / t_env, n / t_raw
-    return dict(terrain=terrain, num_envs=num_envs, nthread=nthread, decimation=dec, sim_dt=cfg.sim_dt, engine=engine,
-                device=str(env.sim_device),
-                env_steps_per_s=env_rate, raw_policy_steps_per_s=raw_rate,
-                raw_physics_steps_per_s=raw_rate * dec, ratio=env_rate / raw_rate)
+    env_rate, raw_rate = n / t["env"], n / t["raw"]
+    out = dict(terrain=terrain, num_envs=num_envs, nthread=nthread, decimation=dec, sim_dt=cfg.sim_dt, engine=engine,
+               device=str(env.sim_device), fused_law=bool(env.engine.fused_law),
+               env_steps_per_s=env_rate, raw_policy_steps_per_s=raw_rate,
+               raw_physics_steps_per_s=raw_rate * dec, ratio=env_rate / raw_rate)
+    if "ref" in t:
+        out.update(ref_env_steps_per_s=n / t["ref"], ref_ratio=n / t["ref"] / raw_rate)
+    return out
 
 
 def bench_train(variants, terrain: str, budget: str, iterations: int, nthread: int, torch_threads: int,
