@@ -98,7 +98,7 @@ class Bench:
     def add_arguments(b) -> None:
         from .config import TrainConfig
         from .arguments import engine_arguments, non_negative_float, positive_float, positive_int
-        b.add_argument("what", choices=["env", "train", "actuator", "robust"])
+        b.add_argument("what", choices=["env", "train", "learn", "actuator", "robust"])
         b.add_argument("--policy", type=Path, help="robust: the checkpoint.pt or policy.pt to push around")
         b.add_argument("--robots", type=positive_int, default=256, help="robust: robots (default 256)")
         b.add_argument("--seconds", type=positive_float, default=20.0, help="robust: seconds walked (default 20)")
@@ -110,7 +110,10 @@ class Bench:
         b.add_argument("--num-envs", type=int, default=1024)
         b.add_argument("--nthread", type=int, default=TrainConfig().nthread)
         b.add_argument("--steps", type=int, default=200, help="policy steps timed (env)")
-        b.add_argument("--iterations", type=int, default=3, help="iterations timed (train)")
+        b.add_argument("--iterations", type=int, default=3, help="iterations timed (train, learn)")
+        b.add_argument("--like", type=Path, default=None, metavar="RUN",
+                       help="train, learn: every variant with the configuration of the run in RUN (its config.json: "
+                            "terrain, budget, settings), its variant replaced")
         b.add_argument("--budget", default=TrainConfig().budget)
         b.add_argument("--variants", default="ppo,ecim")
         b.add_argument("--plants", default="current",
@@ -143,13 +146,26 @@ class Bench:
             print(f"  raw {'Batch' if engine == 'batch' else 'engine'}  : {r['raw_policy_steps_per_s']:10.0f} "
                   f"policy steps/s ({r['raw_physics_steps_per_s']:.0f} physics steps/s)")
             print(f"  ratio env/raw: {r['ratio']:.3f}")
+        elif args.what == "learn":
+            rows = bench.profile_learn(args.variants.split(","), args.terrain, args.budget, args.iterations,
+                                       args.nthread, 2, args.num_envs, device=args.device, engine=engine,
+                                       overrides=args.set, like=args.like)
+            head = " | ".join(f"{r['variant']} wall | {r['variant']} cpu" for r in rows)
+            print(f"seconds per iteration, median of {args.iterations} (wall clock; CPU of every thread), "
+                  f"{rows[0]['num_envs']} x {rows[0]['num_steps']}, torch threads {rows[0]['torch_threads']}")
+            print(f"| part | {head} |")
+            print("|---|" + "---|" * (2 * len(rows)))
+            for part, label in bench.LEARN_PARTS:
+                cells = " | ".join(f"{r[part + '_wall']:.3f} | {r[part + '_cpu']:.3f}" for r in rows)
+                name = "&nbsp;" * (len(label) - len(label.lstrip())) + label.strip()  # nesting, as markdown shows it
+                print(f"| {name} | {cells} |")
         else:
             plants = tuple(p.strip() for p in args.plants.split(","))
             if not plants or any(p not in ("current", "pre") for p in plants):
                 raise ValueError(f"--plants takes current, pre or both, got {args.plants!r}")
             rows = bench.bench_train(args.variants.split(","), args.terrain, args.budget, args.iterations,
                                      args.nthread, 2, args.num_envs, device=args.device, engine=engine,
-                                     overrides=args.set, plants=plants)
+                                     overrides=args.set, plants=plants, like=args.like)
             print(f"| variant | plant | N x steps | collect s/it | learn s/it | total s/it | ratio to PPO ({plants[0]}) |")
             print("|---|---|---|---|---|---|---|")
             for r in rows:

@@ -87,22 +87,39 @@ def bench_env(terrain: str, num_envs: int, nthread: int, steps: int, warmup: int
     return out
 
 
+def _variant_config(v: str, terrain: str, budget: str, num_envs: int, nthread: int, torch_threads: int, device: str,
+                    engine: str, overrides=(), like=None) -> C.TrainConfig:
+    """The configuration bench train and bench learn time for variant `v`: a fresh one of these settings, or
+    with `like` (a run folder) that run's own configuration (its terrain and budget) with the variant replaced;
+    overrides ("NAME=VALUE", settings.apply_overrides) on top."""
+    from ..settings import apply_overrides, load_config, validate
+    if like is not None:
+        cfg = load_config(like)
+        cfg.nthread, cfg.torch_threads, cfg.device, cfg.engine = nthread, torch_threads, device, engine
+        if num_envs:
+            cfg.num_envs = num_envs
+        return validate(apply_overrides(cfg, (f"variant={v}", *overrides), ppo_skips_ecim=True))
+    cfg = C.TrainConfig(variant=v, terrain=terrain, budget=budget, num_envs=num_envs,
+                        nthread=nthread, torch_threads=torch_threads, device=device, engine=engine)
+    return validate(apply_overrides(cfg, overrides, ppo_skips_ecim=True))
+
+
 def bench_train(variants, terrain: str, budget: str, iterations: int, nthread: int, torch_threads: int,
                 num_envs: int = 0, device: str = "cpu", engine: str = "auto", overrides=(),
-                plants=("current",)) -> list[dict]:
+                plants=("current",), like=None) -> list[dict]:
     """Seconds per iteration (collection, learning) of each variant, after one untimed warm-up
-    iteration; overrides ("NAME=VALUE", settings.apply_overrides) apply to every variant. With
+    iteration; overrides ("NAME=VALUE", settings.apply_overrides) apply to every variant; `like`: a run
+    folder whose configuration every variant takes (`_variant_config`). With
     plants ("current", "pre") each variant is timed on each plant in turn ("pre": config.PRE_PLANT,
     the robot before legged_gym's was modelled), so both are measured in one run."""
-    from ..settings import apply_overrides, format_value, validate
+    from ..settings import format_value
     from ..train import Trainer
     import tempfile
     rows = []
     pre = tuple(f"env.{k}={format_value(v)}" for k, v in C.PRE_PLANT.items())
     for v, plant in ((v, p) for v in variants for p in plants):
-        cfg = C.TrainConfig(variant=v, terrain=terrain, budget=budget, num_envs=num_envs,
-                            nthread=nthread, torch_threads=torch_threads, device=device, engine=engine)
-        cfg = validate(apply_overrides(cfg, (*(pre if plant == "pre" else ()), *overrides), ppo_skips_ecim=True))
+        cfg = _variant_config(v, terrain, budget, num_envs, nthread, torch_threads, device, engine,
+                              (*(pre if plant == "pre" else ()), *overrides), like)
         with tempfile.TemporaryDirectory() as d:
             tr = Trainer(cfg, d)
             tr.iterate()  # warm-up iteration, not timed
@@ -118,6 +135,113 @@ def bench_train(variants, terrain: str, budget: str, iterations: int, nthread: i
     base = float(np.mean(ppo)) if ppo else None  # repeat a variant to average out machine load
     for r in rows:
         r["ratio_to_ppo"] = r["iteration_s"] / base if base else float("nan")
+    return rows
+
+
+LEARN_PARTS = (
+    ("learn", "the learning phase (train.Trainer.learn)"),
+    ("process_rollout", "  IMDEEM's rewards, eq. (15) (ecim.Objective.process_rollout)"),
+    ("icm.reward", "    ICM, eq. (11): phi(s), phi(s'), the forward model on the rollout"),
+    ("rnd.reward", "    RND, eq. (12): target and predictor on the rollout"),
+    ("cnt.reward", "    pseudo-counts, eqs (13)-(14): SimHash codes and counts"),
+    ("values", "  V(s_T) of the last and the terminal states (train.Trainer.learn)"),
+    ("compute_returns", "  GAE and the advantages' normalisation (ppo.RolloutStorage.compute_returns)"),
+    ("ppo_update", "  the update, 5 epochs x 4 minibatches (ppo.ppo_update)"),
+    ("minibatches", "    the minibatches' gathers (ppo.RolloutStorage.minibatches)"),
+    ("evaluate", "    the actor and critic forward passes (ppo.ActorCritic.evaluate)"),
+    ("loss", "    the minibatch loss: PPO's entropy bonus, or eq. (16) with beta_t's entropy term (ecim.Objective.loss)"),
+    ("mcrf", "      MCRF's forward passes, eqs (8)-(10) (smooth.MCRF)"),
+    ("backward_step", "    the rest: backward, gradient clipping, Adam, KL and logs"),
+    ("after_update", "  training ICM and RND, adding the counts (ecim.Objective.after_update)"),
+    ("icm.update", "    ICM: phi, the inverse and forward models, 6 Adam steps of 4096"),
+    ("rnd.update", "    RND: observation statistics, the predictor, 6 Adam steps of 4096"),
+    ("cnt.update", "    pseudo-counts: codes and bincount"),
+    ("on_step", "in the collection: the episodes' returns G for AECPOM, eq. (5) (ecim.Objective.on_step)"),
+)
+"""The parts `profile_learn` times, in the order it prints them (nested by indentation)."""
+
+
+def profile_learn(variants, terrain: str, budget: str, iterations: int, nthread: int, torch_threads: int,
+                  num_envs: int = 0, device: str = "cpu", engine: str = "auto", overrides=(), like=None) -> list[dict]:
+    """Where the learning phase's time goes: each part of LEARN_PARTS, in wall-clock seconds and in the
+    process's CPU seconds (every thread) per iteration, the median over `iterations` timed iterations
+    after an untimed warm-up one, for each variant (`_variant_config`). The parts are timed by wrapping
+    the methods named in LEARN_PARTS on the run's own objects (nothing in the package changes);
+    "values" and "backward_step" are the remainders of learn and ppo_update. MCRF's backward pass lies
+    in "backward_step": ECIM's backward_step less PPO's is its cost (the same networks and batches)."""
+    import tempfile
+    from .. import train as train_mod
+    from ..train import Trainer
+    rows = []
+    for v in variants:
+        cfg = _variant_config(v, terrain, budget, num_envs, nthread, torch_threads, device, engine, overrides, like)
+        acc: dict = {}
+
+        def timed(name, f):
+            def g(*a, **k):
+                w0, c0 = time.perf_counter(), time.process_time()
+                try:
+                    return f(*a, **k)
+                finally:
+                    w, c = acc.setdefault(name, [0.0, 0.0])
+                    acc[name] = [w + time.perf_counter() - w0, c + time.process_time() - c0]
+            return g
+
+        def timed_iter(name, gen_fn):
+            def g(*a, **k):
+                it = gen_fn(*a, **k)
+                while True:
+                    try:
+                        item = timed(name, lambda: next(it))()
+                    except StopIteration:
+                        return
+                    yield item
+            return g
+
+        with tempfile.TemporaryDirectory() as d:
+            tr = Trainer(cfg, d)
+            tr.iterate()  # warm-up iteration, not timed
+            ob, im = tr.objective, tr.objective.imdeem
+            for name, o in (("icm", im and im.icm), ("rnd", im and im.rnd), ("cnt", im and im.cnt)):
+                if o is not None:
+                    o.reward, o.update = timed(f"{name}.reward", o.reward), timed(f"{name}.update", o.update)
+            ob.on_step = timed("on_step", ob.on_step)
+            ob.process_rollout = timed("process_rollout", ob.process_rollout)
+            ob.after_update = timed("after_update", ob.after_update)
+            if ob.mcrf is not None:
+                mcrf = ob.mcrf
+                ob.mcrf = type("TimedMCRF", (), {"__call__": lambda self, *a: timed("mcrf", mcrf)(*a)})()
+            loss_fn = ob.loss_fn()
+            ob.loss_fn = lambda: timed("loss", loss_fn)
+            tr.ac.evaluate = timed("evaluate", tr.ac.evaluate)
+            tr.storage.minibatches = timed_iter("minibatches", tr.storage.minibatches)
+            tr.storage.compute_returns = timed("compute_returns", tr.storage.compute_returns)
+            update = train_mod.ppo_update
+            train_mod.ppo_update = timed("ppo_update", update)
+            per_it = []
+            try:
+                for _ in range(iterations):
+                    acc.clear()
+                    tr.collect()
+                    timed("learn", tr.learn)()
+                    per_it.append(dict(acc))
+            finally:
+                train_mod.ppo_update = update
+        row = dict(variant=v, num_envs=tr.budget.num_envs, num_steps=tr.budget.num_steps, torch_threads=cfg.torch_threads)
+        for part, _ in LEARN_PARTS:
+            for j, unit in enumerate(("wall", "cpu")):
+                vals = []
+                for a in per_it:
+                    g = lambda k: a.get(k, [0.0, 0.0])[j]  # noqa: E731
+                    if part == "values":
+                        x = g("learn") - g("process_rollout") - g("compute_returns") - g("ppo_update") - g("after_update")
+                    elif part == "backward_step":
+                        x = g("ppo_update") - g("minibatches") - g("evaluate") - g("loss")
+                    else:
+                        x = g(part)
+                    vals.append(x)
+                row[f"{part}_{unit}"] = float(np.median(vals))
+        rows.append(row)
     return rows
 
 
