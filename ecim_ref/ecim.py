@@ -87,6 +87,7 @@ class Objective:
             self.mcrf = MCRF(cfg.lambda_T, cfg.lambda_S, cfg.sigma, cfg.mcrf_subsample)
         if cfg.use_imdeem:
             self.idx = torch.tensor(NOVELTY_STATES[cfg.novelty_state], device=device)
+            self.runs = _runs(NOVELTY_STATES[cfg.novelty_state])
             with torch.random.fork_rng(devices=[]):
                 torch.manual_seed(seed)
                 self.imdeem = IMDEEM(len(self.idx), env_action_dim(env), eta_icm=cfg.eta_icm,
@@ -123,7 +124,7 @@ class Objective:
             logs["R_t"] = self.aecpom.R_t
         if self.imdeem is None:
             return logs
-        s, s_next = storage.obs[..., self.idx], storage.next_obs[..., self.idx]
+        s, s_next = self._novelty(storage.obs), self._novelty(storage.next_obs)
         with torch.no_grad():
             r = self.imdeem.rewards(s, storage.actions, s_next, storage.dones)
         storage.rewards = combined_reward(storage.rewards, r["r_icm"], r["r_rnd"], r["r_cnt"])  # eq. (15)
@@ -136,10 +137,14 @@ class Objective:
         """Train ICM and RND and update the counts on this rollout."""
         if self.imdeem is None:
             return {}
-        s, s_next = storage.obs[..., self.idx], storage.next_obs[..., self.idx]
+        s, s_next = self._novelty(storage.obs), self._novelty(storage.next_obs)
         return self.imdeem.update(s.flatten(0, 1), storage.actions.flatten(0, 1), s_next.flatten(0, 1),
                                   dones=storage.dones.flatten(0, 1), generator=self.generator,
                                   epochs=self.cfg.intrinsic_epochs)
+
+    def _novelty(self, x: torch.Tensor) -> torch.Tensor:
+        """x[..., self.idx] (the novelty state, a copy), as slices of the observation: a cheaper gather."""
+        return torch.cat([x[..., a:b] for a, b in self.runs], dim=-1)
 
     # ---- checkpoints --------------------------------------------------------
     def state_dict(self) -> dict:
@@ -154,6 +159,17 @@ class Objective:
             self.aecpom.load_state_dict(sd["aecpom"])
         if self.imdeem is not None:
             self.imdeem.load_state_dict(sd["imdeem"])
+
+
+def _runs(indices) -> list[tuple[int, int]]:
+    """The (start, stop) ranges of consecutive indices."""
+    runs = []
+    for i in indices:
+        if runs and runs[-1][1] == i:
+            runs[-1] = (runs[-1][0], i + 1)
+        else:
+            runs.append((i, i + 1))
+    return runs
 
 
 def env_action_dim(env) -> int:

@@ -330,7 +330,7 @@ class RolloutStorage:
             perm = torch.randperm(batch_size, generator=generator,
                                   device=generator.device).to(self.device)
             for idx in torch.tensor_split(perm, num_mini_batches):
-                yield {k: v[idx] for k, v in flat.items()}
+                yield {k: torch.index_select(v, 0, idx) for k, v in flat.items()}  # = v[idx], a cheaper copy
 
 
 # ----------------------------------------------------------------------------
