@@ -311,6 +311,64 @@ def load_config(path) -> TrainConfig:
         raise ValueError(f"{path}: {e}") from None
 
 
+EXEC_KEYS = ("device", "engine", "nthread", "torch_threads", "code", "resumed", "evaluation", "cut")
+"""config.json keys that do not make a run another run: where and how it executes (a run may resume on
+other threads, a device or an engine), the records training adds (the code version, the resumes, how the
+periodic evaluations are made, which runs written before it lack) and "cut" (the run is the first
+iterations of a longer one, `cut`). Every other key changes results."""
+
+
+def expected_config(cfg: TrainConfig) -> dict:
+    """The config.json that training writes for cfg (its configuration and resolved budget), as JSON
+    would read it back."""
+    d = dataclasses.asdict(cfg)
+    d["resolved_budget"] = dataclasses.asdict(cfg.resolved_budget())
+    return json.loads(json.dumps(d, sort_keys=True))
+
+
+def _diff(a: dict, b: dict, prefix: str = "") -> dict:
+    out = {}
+    for k in sorted(set(a) | set(b)):
+        if not prefix and k in EXEC_KEYS:
+            continue
+        if isinstance(a.get(k), dict) and isinstance(b.get(k), dict):
+            out.update(_diff(a[k], b[k], f"{prefix}{k}."))
+        elif a.get(k) != b.get(k):
+            out[prefix + k] = (a.get(k), b.get(k))
+    return out
+
+
+def config_differences(found: dict, cfg: TrainConfig) -> dict:
+    """The one comparison of a saved configuration with a run's (the plan's status, `train --resume`,
+    the sweep): {dotted field: (found's value, cfg's)} for every field that changes results (EXEC_KEYS
+    aside) in which `found`, a config.json (or a checkpoint's config) as JSON reads it, differs from
+    `expected_config(cfg)`. `found` is read by from_dict first, so a field an older (or hand-written)
+    file lacks counts as today's default; its recorded `resolved_budget`, where it has one, is compared
+    as written (a budget whose definition changed since is another run), after the fields themselves.
+    ValueError (from_dict's) for a file that is no configuration."""
+    def filled(c):  # training fills an ECIM variant's unset configuration in (Trainer)
+        return dataclasses.replace(c, ecim=variant_config(c.variant)) if c.ecim is None else c
+    full, ours = expected_config(filled(from_dict(found))), expected_config(filled(cfg))
+    if isinstance(found.get("resolved_budget"), dict):
+        full["resolved_budget"] = json.loads(json.dumps(found["resolved_budget"]))
+    else:  # a file without it: its budget follows from the fields compared
+        del full["resolved_budget"], ours["resolved_budget"]
+    diff = _diff(full, ours)
+    return dict(sorted(diff.items(), key=lambda kv: kv[0].startswith("resolved_budget.")))  # the fields set first
+
+
+def describe_differences(diff: dict, most: int = 4) -> str:
+    """`field (A there, B here), ...` of config_differences' result, the first `most` of them."""
+    def plain(v):  # JSON's lists as the tuples format_value writes
+        return tuple(plain(x) for x in v) if isinstance(v, list) else v
+
+    def text(v):
+        t = "null" if v is None else "{...}" if isinstance(v, dict) else format_value(plain(v))
+        return t if len(t) <= 40 else t[:37] + "..."
+    shown = [f"{k} ({text(a)} there, {text(b)} here)" for k, (a, b) in list(diff.items())[:most]]
+    return ", ".join(shown) + (f" and {len(diff) - most} more" if len(diff) > most else "")
+
+
 def _check_types(obj, prefix: str) -> None:
     hints = _hints(type(obj))
     for f in dataclasses.fields(obj):

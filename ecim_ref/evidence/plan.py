@@ -146,9 +146,8 @@ PLANS = {
 }
 """The plan of each budget (threads 1 for smoke's 8 robots: more threads only cost there, and on a
 busy 2-core machine they made smoke iterations ten times slower)."""
-EXEC_KEYS = ("device", "engine", "nthread", "torch_threads", "code", "resumed", "evaluation", "cut")
-"""config.json keys that do not make a run another run ("evaluation" records the evaluator's fixed settings,
-which runs written before it lack; "cut": the run is the first iterations of a longer one, `cut`)."""
+EXEC_KEYS = S.EXEC_KEYS
+"""config.json keys that do not make a run another run (settings.EXEC_KEYS, the one list)."""
 
 
 @dataclass
@@ -175,24 +174,7 @@ def _names(given, default, valid, what) -> list[str]:
     return list(dict.fromkeys(names))
 
 
-def expected_config(cfg: C.TrainConfig) -> dict:
-    """The config.json that train() writes for cfg, as JSON would read it back."""
-    d = C.to_dict(cfg)
-    d["resolved_budget"] = C.to_dict(cfg.resolved_budget())
-    return json.loads(json.dumps(d, sort_keys=True))
-
-
-def _diff(a: dict, b: dict, prefix="") -> list[str]:
-    keys = sorted(set(a) | set(b))
-    out = []
-    for k in keys:
-        if not prefix and k in EXEC_KEYS:
-            continue
-        if isinstance(a.get(k), dict) and isinstance(b.get(k), dict):
-            out += _diff(a[k], b[k], f"{prefix}{k}.")
-        elif a.get(k) != b.get(k):
-            out.append(prefix + k)
-    return out
+expected_config = S.expected_config  # the config.json that train() writes for a configuration
 
 
 def refresh_status(run: PlannedRun) -> PlannedRun:
@@ -204,11 +186,11 @@ def refresh_status(run: PlannedRun) -> PlannedRun:
         return run
     try:
         found = json.loads(cfg_path.read_text())
+        diff = S.config_differences(found, run.cfg)
     except (OSError, ValueError) as e:
         raise ValueError(f"cannot read {cfg_path}: {e}")
-    diff = _diff(found, expected_config(run.cfg))
     if diff:
-        raise ValueError(f"{run.out} holds a run with another configuration (differs in {', '.join(diff[:4])}"
+        raise ValueError(f"{run.out} holds a run with another configuration (differs in {', '.join(list(diff)[:4])}"
                          f"{', ...' if len(diff) > 4 else ''}); use another --out or remove that folder")
     run.done = logged_iterations(run.out)
     iters = run.cfg.resolved_budget().iterations
