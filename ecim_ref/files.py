@@ -17,25 +17,43 @@ import os
 from pathlib import Path
 
 
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write a file so that it is either the old or the whole new one."""
+def atomic_write_bytes(path: Path, data: bytes, durable: bool = False) -> None:
+    """Write a file so that it is either the old or the whole new one: into the temp file .NAME.tmpPID
+    beside it, then os.replace. A write that fails (a full disk) removes the temp file and raises,
+    the old file untouched; a process killed in between leaves the temp file, never a half-written
+    PATH. `durable`: fsync the file before the rename and its folder after, so that the new file also
+    survives a power cut (the run files; a few milliseconds each)."""
     path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
     try:
         with open(tmp, "wb") as f:
             f.write(data)
+            if durable:
+                f.flush()
+                os.fsync(f.fileno())
         os.replace(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)  # no temp file left behind by a failed write
         raise
+    if durable:
+        try:
+            fd = os.open(path.parent, os.O_RDONLY)
+        except OSError:
+            return
+        try:
+            os.fsync(fd)
+        except OSError:  # a folder that cannot be synced (some filesystems): the rename stands
+            pass
+        finally:
+            os.close(fd)
 
 
-def atomic_write_text(path: Path, text: str) -> None:
+def atomic_write_text(path: Path, text: str, durable: bool = False) -> None:
     """`atomic_write_bytes` of UTF-8 text."""
-    atomic_write_bytes(path, text.encode())
+    atomic_write_bytes(path, text.encode(), durable)
 
 
-def write_csv(path: Path, rows: list[dict]) -> None:
+def write_csv(path: Path, rows: list[dict], durable: bool = False) -> None:
     """Rows with possibly different keys, as one CSV (missing cells empty);
     floats are written with repr, so they read back bit-identical."""
     keys: list[str] = []
@@ -46,7 +64,7 @@ def write_csv(path: Path, rows: list[dict]) -> None:
     w.writeheader()
     for r in rows:
         w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()})
-    atomic_write_text(path, buf.getvalue())
+    atomic_write_text(path, buf.getvalue(), durable)
 
 
 def read_csv(path: Path) -> list[dict]:
