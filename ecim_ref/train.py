@@ -16,12 +16,21 @@ minibatch shuffles and the objective's own randomness each draw from their
 own generator derived from it; torch's thread count is fixed. Checkpoints hold
 every RNG state, the whole simulation state and the log position, so an
 interrupted run resumed with `--resume` ends bit-identical to an uninterrupted
-one. Files are written atomically (temp file + os.replace).
+one. Files are written atomically and durably (temp file, fsync, os.replace),
+the slim policies before the checkpoint, and the logs with it, so a run killed
+at any moment loses at most the iterations since its last checkpoint; a write
+that fails (a full disk) stops the run with a SaveError, the previous files
+intact.
+
+The run folder (run_folder.py's rules): `open_folder` decides, before anything
+is written, whether OUT may be trained into: a folder holding anything of a
+run only with `resume`, and then only the same run (settings.config_differences
+against its config.json and its checkpoint's configuration); the training holds
+OUT's WriterLock from the first file it writes to the last.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import io
 import json
 import time
@@ -37,8 +46,10 @@ from .files import atomic_write_bytes, atomic_write_text, write_csv
 from .env import AnymalEnv
 from .task import NUM_ACTIONS, NUM_OBS
 from .ppo import ActorCritic, RolloutStorage, explained_variance, ppo_update
-from .run_folder import (CHECKPOINT, CONFIG, EVAL, METRICS, POLICY, TIMING, CheckpointError, code_version,
-                         cpu_clock, is_finished, load_checkpoint, logged_iterations, policy_at)
+from . import settings as S
+from .run_folder import (CHECKPOINT, CONFIG, EVAL, METRICS, POLICY, TIMING, CheckpointError, FolderError,
+                         SaveError, WriterLock, code_version, cpu_clock, is_finished, load_checkpoint,
+                         logged_iterations, policy_at, remove_stale_temp_files, run_files)
 
 def seeds(root: int) -> dict:
     """Independent seeds for each random stream, derived from the root seed."""
@@ -76,6 +87,7 @@ class Trainer:
         self.rows: list[dict] = []
         self.timing: list[dict] = []
         self.evals: list[dict] = []
+        self.saved_at = 0  # the iteration of OUT/checkpoint.pt (0: none yet)
 
     # ------------------------------------------------------------------ one iteration
     def collect(self) -> dict:
@@ -152,8 +164,14 @@ class Trainer:
                     config=C.to_dict(self.cfg))
 
     def load_state_dict(self, sd: dict) -> None:
-        if sd.get("config", {}).get("variant") != self.cfg.variant or sd["config"].get("terrain") != self.cfg.terrain:
-            raise CheckpointError("checkpoint belongs to another variant or terrain")
+        if not isinstance(sd.get("config"), dict):
+            raise CheckpointError("the checkpoint holds no configuration")
+        try:
+            diff = S.config_differences(sd["config"], self.cfg)
+        except ValueError as e:
+            raise CheckpointError(f"the checkpoint's configuration cannot be read: {e}") from None
+        if diff:
+            raise CheckpointError(f"the checkpoint belongs to another run: {S.describe_differences(diff)}")
         self.iteration, self.env_steps, self.lr = sd["iteration"], sd["env_steps"], sd["lr"]
         self.ac.load_state_dict(sd["ac"])
         self.optimizer.load_state_dict(sd["optimizer"])
@@ -163,16 +181,31 @@ class Trainer:
         self.env.load_state_dict(sd["env"])
         self.obs = sd["obs"].to(self.device)
         self.rows, self.timing, self.evals = list(sd["rows"]), list(sd["timing"]), list(sd["evals"])
+        self.saved_at = self.iteration
+
+    def _failed(self, name: str, e: OSError) -> SaveError:
+        """The one-line error of a run file that could not be written: what stopped, what is kept."""
+        kept = (f"its checkpoint of iteration {self.saved_at} and the rows logged with it are intact; "
+                "free the space (or fix the folder) and continue with --resume") if self.saved_at else \
+            "it has no checkpoint yet"
+        return SaveError(f"cannot write {self.out / name}: {e.strerror or e}; the run stopped at iteration "
+                         f"{self.iteration}: {kept}")
 
     def save(self) -> None:
+        """The checkpoint, then the logs it holds (metrics, timing, eval), each atomically: the logs on
+        disk are never ahead of the checkpoint, and a resume rewrites them from it."""
         self.out.mkdir(parents=True, exist_ok=True)
         buf = io.BytesIO()
         torch.save(self.state_dict(), buf)
-        atomic_write_bytes(self.out / CHECKPOINT, buf.getvalue())
-        write_csv(self.out / METRICS, self.rows)
-        write_csv(self.out / TIMING, self.timing)
-        if self.evals:
-            write_csv(self.out / EVAL, self.evals)
+        name = CHECKPOINT
+        try:
+            atomic_write_bytes(self.out / CHECKPOINT, buf.getvalue(), durable=True)
+            self.saved_at = self.iteration
+            for name, rows in ((METRICS, self.rows), (TIMING, self.timing), (EVAL, self.evals)):
+                if rows:
+                    write_csv(self.out / name, rows, durable=True)
+        except OSError as e:
+            raise self._failed(name, e) from None
 
     def save_policy(self, name: str = POLICY) -> None:
         """OUT/policy.pt: the slim final policy (config, networks, position in the run;
@@ -182,7 +215,10 @@ class Trainer:
         buf = io.BytesIO()
         torch.save(dict(iteration=self.iteration, env_steps=self.env_steps, ac=self.ac.state_dict(),
                         config=C.to_dict(self.cfg)), buf)
-        atomic_write_bytes(self.out / name, buf.getvalue())
+        try:
+            atomic_write_bytes(self.out / name, buf.getvalue(), durable=True)
+        except OSError as e:
+            raise self._failed(name, e) from None
 
     def write_config(self, evaluation: dict | None = None) -> None:
         """OUT/config.json: the configuration, the resolved budget and the code version. A run
@@ -207,28 +243,72 @@ class Trainer:
                 resumed.append({"iteration": self.iteration, **code_version()})
         if resumed:
             d["resumed"] = resumed
-        atomic_write_text(self.out / CONFIG, json.dumps(d, indent=2, sort_keys=True) + "\n")
+        try:
+            atomic_write_text(self.out / CONFIG, json.dumps(d, indent=2, sort_keys=True) + "\n", durable=True)
+        except OSError as e:
+            raise self._failed(CONFIG, e) from None
 
 
-def _finished_without_checkpoint(cfg: C.TrainConfig, out: Path):
-    """For `resume` without OUT/checkpoint.pt: None if OUT holds no logged iteration (start
-    afresh); a Trainer standing at the end if OUT holds the whole run as committed (slim
-    policy.pt, every metrics row, this configuration), so nothing is trained or overwritten;
-    CheckpointError if OUT holds iterations that cannot be resumed."""
-    rows = logged_iterations(out)
-    if rows <= 0:
+def _refuse_without_resume(out: Path, found: list[str]) -> FolderError:
+    return FolderError(f"{out} already holds a run ({', '.join(found[:4])}); continue it with --resume, or give "
+                       "another --out")
+
+
+def _check_config(cfg: C.TrainConfig, out: Path) -> dict | None:
+    """OUT/config.json as JSON reads it (None without one); an error naming the file if it cannot be
+    read, or naming the fields in which it differs from cfg (settings.config_differences)."""
+    path = out / CONFIG
+    if not path.exists():
         return None
-    b = cfg.resolved_budget()
-    if not is_finished(out, b.iterations):
-        raise CheckpointError(f"{out} holds {rows} logged iterations but no {CHECKPOINT}; refusing to overwrite "
-                              "them (restore the checkpoint, or remove the folder to start again)")
-    from .settings import load_config
-    found = load_config(out)
-    if dataclasses.replace(found, **{f: getattr(cfg, f) for f in C.EXEC_FIELDS}) != cfg:
-        raise CheckpointError(f"{out} holds a finished run of another configuration")
-    trainer = Trainer(cfg, out)
-    trainer.iteration, trainer.env_steps = b.iterations, b.iterations * b.num_envs * b.num_steps
-    return trainer
+    try:
+        found = json.loads(path.read_text())
+        diff = S.config_differences(found, cfg)
+    except (OSError, ValueError) as e:  # not JSON, not a configuration, an unknown key, a bad value
+        raise FolderError(f"cannot read {path}: {str(e).splitlines()[0] if str(e) else type(e).__name__}; "
+                          "fix or remove it, or give another --out") from None
+    if diff:
+        raise FolderError(f"{path} holds another run than this command's: {S.describe_differences(diff)}; "
+                          "give its settings, or another --out")
+    return found
+
+
+def open_folder(cfg: C.TrainConfig, out: Path, resume: bool) -> str:
+    """What training may do with folder OUT, decided before anything is written (run_folder.RESUME_HELP):
+    "new" (nothing of a run there), "checkpoint" (resume from OUT/checkpoint.pt; its own configuration is
+    checked when it is loaded), "finished" (a whole run without its checkpoint: train nothing), "kept" (only
+    the config.json of a run stopped before its first checkpoint: start at iteration 0 and keep the file).
+    FolderError / CheckpointError with a one-line reason otherwise."""
+    out = Path(out)
+    found = run_files(out)
+    if not found:
+        return "new"
+    if not resume:
+        raise _refuse_without_resume(out, found)
+    config = _check_config(cfg, out)
+    if CHECKPOINT in found:
+        return "checkpoint"
+    rows = logged_iterations(out)
+    if is_finished(out, cfg.resolved_budget().iterations):
+        if config is None:
+            raise CheckpointError(f"{out} holds a finished run but no {CONFIG} to tell its configuration")
+        return "finished"
+    logs = [n for n in (METRICS, TIMING, EVAL) if n in found]
+    if logs:
+        what = f"{rows} logged iterations" if rows else ", ".join(logs)
+        raise CheckpointError(f"{out} holds {what} but no {CHECKPOINT}; refusing to overwrite them (restore the "
+                              "checkpoint, or give another --out)")
+    if config is None:
+        raise CheckpointError(f"{out} holds {', '.join(found[:4])} but neither {CHECKPOINT} nor {CONFIG}; "
+                              "give another --out")
+    missing = [k for k in ("resolved_budget", "code") if k not in config]
+    if missing:
+        raise FolderError(f"{out / CONFIG} was not written by a run (it lacks {', '.join(missing)}) and is never "
+                          "rewritten; give another --out")
+    made, here = (config.get("code") or {}).get("commit"), code_version().get("commit")
+    if made != here:
+        raise FolderError(f"{out / CONFIG} records commit {str(made)[:12]}, this code is {str(here)[:12]}, and no "
+                          "iteration was trained: remove the folder to start again, or give another --out")
+    return "kept"
 
 
 def train(cfg: C.TrainConfig, out_dir: Path, resume: bool = False, progress: bool = True,
@@ -243,16 +323,33 @@ def train(cfg: C.TrainConfig, out_dir: Path, resume: bool = False, progress: boo
     `keep_policy_at`: iterations at which the slim policy is also kept, as
     OUT/policy_itN.pt (changes nothing else: `cut` makes a run of N iterations from it).
     """
-    ck = Path(out_dir) / CHECKPOINT
-    if resume and not ck.exists():
-        finished = _finished_without_checkpoint(cfg, Path(out_dir))
-        if finished is not None:
-            return finished
-    trainer = Trainer(cfg, out_dir)
-    if resume and ck.exists():
-        trainer.load_state_dict(load_checkpoint(ck))
+    out = Path(out_dir)
+    if open_folder(cfg, out, resume) == "finished":  # refusals come before anything is written, the lock too
+        return _at_the_end(cfg, out)
+    with WriterLock(out):
+        how = open_folder(cfg, out, resume)  # again: another writer may have changed OUT in between
+        if how == "finished":
+            return _at_the_end(cfg, out)
+        return _train(cfg, out, how, progress, stop_after, evaluator, on_iteration, keep_policy_at)
+
+
+def _at_the_end(cfg: C.TrainConfig, out: Path) -> Trainer:
+    """A Trainer standing at the end of the finished run in OUT (a committed run: nothing trained or written)."""
+    trainer = Trainer(cfg, out)
+    b = trainer.budget
+    trainer.iteration, trainer.env_steps = b.iterations, b.iterations * b.num_envs * b.num_steps
+    return trainer
+
+
+def _train(cfg, out, how, progress, stop_after, evaluator, on_iteration, keep_policy_at) -> Trainer:
+    """train() in folder OUT, opened as `how` (open_folder), under OUT's writer lock."""
+    remove_stale_temp_files(out)
+    trainer = Trainer(cfg, out)
+    if how == "checkpoint":
+        trainer.load_state_dict(load_checkpoint(out / CHECKPOINT))
     settings_for = getattr(evaluator, "settings_for", None)  # how the evaluator evaluates, for config.json
-    trainer.write_config(settings_for(trainer.budget) if settings_for else None)
+    if how != "kept":
+        trainer.write_config(settings_for(trainer.budget) if settings_for else None)
     b = trainer.budget
     done_here = 0
     bar = tqdm(total=b.iterations, initial=trainer.iteration, disable=not progress, dynamic_ncols=True,
@@ -268,12 +365,12 @@ def train(cfg: C.TrainConfig, out_dir: Path, resume: bool = False, progress: boo
             t0 = time.perf_counter()
             trainer.evals.append(evaluator(trainer))
             trainer.timing[-1]["eval_s"] = time.perf_counter() - t0  # wall clock stays out of eval.csv
-        if it % b.checkpoint_every == 0 or it == b.iterations:
-            trainer.save()
-        if it == b.iterations:
+        if it == b.iterations:  # the slim policies before the checkpoint: one marks the iteration done
             trainer.save_policy()
         elif it in keep_policy_at:
             trainer.save_policy(policy_at(it))
+        if it % b.checkpoint_every == 0 or it == b.iterations:
+            trainer.save()
         if on_iteration is not None:
             on_iteration(trainer, row)
         if stop_after is not None and done_here >= stop_after:

@@ -11,7 +11,7 @@ import torch
 
 from ecim_ref import config as C
 from ecim_ref.evaluate import make_evaluator
-from ecim_ref.run_folder import CHECKPOINT, METRICS, CheckpointError, load_checkpoint
+from ecim_ref.run_folder import CHECKPOINT, METRICS, CheckpointError, FolderError, load_checkpoint
 from ecim_ref.train import train
 
 pytestmark = [pytest.mark.mujoco, pytest.mark.slow]
@@ -147,7 +147,7 @@ def test_resume_of_a_committed_run_without_checkpoint_trains_nothing(tmp_path):
     tr = train(_cfg("ppo", "flat"), run, resume=True, progress=False)
     assert tr.iteration == C.BUDGETS["smoke"].iterations
     assert {p.name: p.read_bytes() for p in run.iterdir()} == before  # nothing trained or rewritten
-    with pytest.raises(CheckpointError, match="another configuration"):
+    with pytest.raises(FolderError, match=r"config.json holds another run than this command's: seed \(1 there, 2 here\)"):
         train(_cfg("ppo", "flat", seed=2), run, resume=True, progress=False)
     (run / POLICY).unlink()
     with pytest.raises(CheckpointError, match="holds 3 logged iterations but no checkpoint.pt; refusing"):

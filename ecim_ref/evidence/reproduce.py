@@ -13,8 +13,12 @@ What the paper leaves open and what we chose
 --------------------------------------------
 * Training a plan: every unfinished run in plan order; a partial run resumes
   from its checkpoint (train(..., resume=True)), bit-identical to an
-  uninterrupted one, so an interrupted reproduce gives the same report. The
-  report covers every run under OUT/runs, also runs of other plans.
+  uninterrupted one, so an interrupted (even killed) reproduce gives the same
+  report. Each run folder follows `train --resume`'s rules (train.open_folder:
+  the same run continued, anything else refused, every folder checked before
+  any training; one writer per folder), so two reproduce commands on one OUT
+  never train one run together. The report covers every run under OUT/runs,
+  also runs of other plans, and is regenerated (OUT/report replaced) each time.
 * Calibration: on every terrain with an unfinished run, two iterations of
   `ppo` and `ecim` at the run's size in a temporary folder (the second one
   timed) and one evaluation, extrapolated to that terrain's unfinished
@@ -106,7 +110,10 @@ def run_plan(plan: list[PlannedRun], progress: bool = True, stop_after_runs: int
     stop_after_runs / stop_after_iterations end this call early (to test interruptions)."""
     from tqdm import tqdm
     from ..evaluate import make_evaluator
-    from ..train import train
+    from ..train import open_folder, train
+    for r in plan:  # every folder's refusal (train's rules) before any run trains
+        if r.status != "finished":
+            open_folder(r.cfg, r.out, resume=True)
     total = sum(r.cfg.resolved_budget().iterations for r in plan)
     bar = tqdm(total=total, initial=sum(r.done for r in plan), unit="it", desc="reproduce", disable=not progress,
                dynamic_ncols=True)
@@ -194,7 +201,9 @@ def add_arguments(p) -> None:
                    help="train nothing: print the plan as one resumable `python -m ecim_ref train ... --out DIR "
                         "--resume` command per line (for GNU parallel, a Slurm job array, submitit); then "
                         "`python -m ecim_ref report DIR1 DIR2 ... --out R` merges the results folders")
-    p.add_argument("--out", type=Path, default=None, help="default: results/<budget>; results/quick with --quick")
+    p.add_argument("--out", type=Path, default=None,
+                   help="default: results/<budget>; results/quick with --quick. Its runs (OUT/runs/...) are continued "
+                        "where they stopped or, holding another configuration, refused; OUT/report is regenerated")
     p.add_argument("--evidence", type=Path, default=None,
                    help="with --quick: the folder holding runs/ (default: evidence/ for the standard plan, else "
                         "results/<budget>)")

@@ -28,7 +28,6 @@ sweep continues where it stopped.
 
 from __future__ import annotations
 
-import dataclasses
 import itertools
 import json
 import math
@@ -51,8 +50,6 @@ BASE = C.TrainConfig(variant="ecim", terrain="rough", budget="tiny")
 SHORTHANDS = ("variant", "terrain", "budget", "seed", "num_envs", "iterations", "nthread", "torch_threads", "device")
 EVAL_COLUMNS = ("reward", "pitch_rms", "joint_acc_rms_si", "acc_rms_si", "torque_rms_si")
 """Columns of the final evaluation row reported per point; the first ranks."""
-EXEC_FIELDS = C.EXEC_FIELDS
-"""Fields that do not make a run another run (a sweep may resume on other threads)."""
 
 
 def _field(name: str) -> str:
@@ -147,13 +144,18 @@ def rank(rows: list[dict]) -> list[dict]:
 
 
 def _check_folder(cfg: C.TrainConfig, run_dir: Path) -> None:
-    """ValueError if run_dir holds a run of another configuration."""
-    if not (run_dir / "config.json").is_file():
+    """ValueError if run_dir holds a run of another configuration (settings.config_differences, the
+    comparison `train --resume` makes) or a config.json that cannot be read, naming it."""
+    path = run_dir / "config.json"
+    if not path.is_file():
         return
-    found = S.load_config(run_dir)
-    same = {f: getattr(cfg, f) for f in EXEC_FIELDS}
-    if dataclasses.replace(found, **same) != cfg:
-        raise ValueError(f"{run_dir} holds a run with another configuration; use another --out or remove it")
+    try:
+        diff = S.config_differences(json.loads(path.read_text()), cfg)
+    except (OSError, ValueError) as e:
+        raise ValueError(f"cannot read {path}: {e}") from None
+    if diff:
+        raise ValueError(f"{run_dir} holds a run with another configuration ({S.describe_differences(diff)}); "
+                         "use another --out or remove it")
 
 
 def finished(cfg: C.TrainConfig, run_dir: Path) -> bool:
@@ -169,8 +171,14 @@ def run_sweep(args) -> list[dict]:
     base = A.config_from_args(args, SHORTHANDS, BASE)
     cfgs = [point_config(base, p) for p in points]  # every point checked before any training
     out = Path(args.out)
-    for p, cfg in zip(points, cfgs):
+    from ..run_folder import FolderError, run_files
+    from ..train import open_folder
+    if run_files(out):
+        raise FolderError(f"--out {out} is a run's folder ({', '.join(run_files(out)[:3])}); a sweep writes a "
+                          "folder of its own: give another --out")
+    for p, cfg in zip(points, cfgs):  # every point's folder checked before any training (train's rules)
         _check_folder(cfg, out / "runs" / point_key(p))
+        open_folder(cfg, out / "runs" / point_key(p), resume=True)
     from ..evaluate import make_evaluator
     from ..files import atomic_write_text, write_csv
     from ..train import train
@@ -212,7 +220,9 @@ def add_arguments(p) -> None:
     p.add_argument("--grid", action="append", default=[], metavar="NAME=V1,V2",
                    help="a grid axis: a configuration field (ecim.beta_max=0.01,0.02; V1|V2 for a tuple field) or "
                         f"one of {', '.join([*ALIASES, *SCALED])}; repeatable (default: beta_max=0.01,0.02,0.04)")
-    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--out", type=Path, required=True,
+                   help="the sweep's folder: each point a run in OUT/runs/<point>, continued where it stopped (a "
+                        "folder of another configuration is refused); sweep.md, .csv, .json regenerated")
     p.add_argument("--no-progress", action="store_true")
 
 
