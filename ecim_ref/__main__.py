@@ -33,8 +33,12 @@ class Train:
     def add_arguments(p) -> None:
         from .arguments import add_cli_arguments, positive_int
         add_cli_arguments(p, Train.SHORTHANDS)
-        p.add_argument("--out", required=True, type=Path)
-        p.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
+        from .run_folder import RESUME_HELP
+        p.add_argument("--out", required=True, type=Path,
+                       help="the run folder: new (absent or empty), or a run's with --resume; one writer at a time "
+                            "(OUT/writer.lock holds its pid and host; one left by a killed process is taken over "
+                            "with a warning)")
+        p.add_argument("--resume", action="store_true", help=RESUME_HELP)
         p.add_argument("--no-eval", action="store_true", help="skip the periodic evaluations")
         p.add_argument("--no-progress", action="store_true")
         p.add_argument("--keep-policy-at", type=positive_int, action="append", default=[], metavar="N",
@@ -74,11 +78,15 @@ class Evaluate:
         e.add_argument("--seed", type=int, default=0)
         e.add_argument("--nthread", type=int, default=TrainConfig().nthread)
         engine_arguments(e)
-        e.add_argument("--json", type=Path, help="also write the results here")
+        e.add_argument("--json", type=Path, help="also write the results here (replaced if it exists; never a run's "
+                                                  "own file)")
 
     @staticmethod
     def run(args) -> int:
         from .evaluate import evaluate_checkpoint
+        from .run_folder import refuse_run_file
+        if args.json:
+            refuse_run_file(args.json, "--json")
         res = evaluate_checkpoint(args.checkpoint, args.terrain, args.command or [[1.0, 0.0, 0.0]], args.seconds,
                                   args.robots, args.seed, args.nthread, args.device, args.engine)
         for r in res:
@@ -124,6 +132,9 @@ class Bench:
     def run(args) -> int:
         from .tools import bench
         from .engine import resolve_engine
+        from .run_folder import refuse_run_file
+        if args.json:
+            refuse_run_file(args.json, "--json")
         engine = resolve_engine(args.engine, args.device)
         if args.what in ("actuator", "robust"):
             return Bench.run_plant(args)
@@ -194,11 +205,14 @@ class Audit:
 
     @staticmethod
     def add_arguments(a) -> None:
-        a.add_argument("--out", type=Path)
+        a.add_argument("--out", type=Path, help="write the Markdown report here (replaced if it exists)")
 
     @staticmethod
     def run(args) -> int:
         from .evidence.paper_audit import main as audit_main
+        from .run_folder import refuse_run_file
+        if args.out:
+            refuse_run_file(args.out)
         return audit_main(["--out", str(args.out)] if args.out else [])
 
 
@@ -208,12 +222,14 @@ class Plot:
     @staticmethod
     def add_arguments(pl) -> None:
         pl.add_argument("run_dir", type=Path)
-        pl.add_argument("--out", type=Path, required=True)
+        pl.add_argument("--out", type=Path, required=True, help="the PNG (replaced if it exists; never a run's own file)")
         pl.add_argument("--title", default=None)
 
     @staticmethod
     def run(args) -> int:
         from .evidence.plot import plot_run
+        from .run_folder import refuse_run_file
+        refuse_run_file(args.out)
         print(f"wrote {plot_run(args.run_dir, args.out, args.title)}")
         return 0
 
@@ -227,7 +243,10 @@ class Report:
         r.add_argument("results", type=Path, nargs="+",
                        help="a folder holding runs/<variant>/<terrain>/seed<k>/; several are merged into one "
                             "report (a run in two of them is an error)")
-        r.add_argument("--out", type=Path, help="default: RESULTS/report (required with several folders)")
+        r.add_argument("--out", type=Path,
+                       help="the report folder (default: RESULTS/report; required with several folders): a report "
+                            "there is regenerated (report.md, tables/, figures/ replaced); a folder holding a run or "
+                            "a runs/ folder is refused")
         r.add_argument("--r-star-fraction", type=float, default=0.9, help="R* = this x the best final return")
         r.add_argument("--final-evals", type=positive_int, default=3,
                        help="a run's final value = the mean of its last this many evaluations (default 3)")

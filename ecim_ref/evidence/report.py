@@ -48,6 +48,7 @@ from . import analysis as A
 from . import paper_tables as PT
 from .analysis import METRICS, NA, Analysis, fmt, interval_text, signed
 from ..files import atomic_write_bytes, atomic_write_text, write_csv
+from ..run_folder import refuse_run_folder
 from .report_claims import claims
 from .report_figures import figures
 from .report_runs import load_runs
@@ -462,13 +463,16 @@ def build_report(results_dir, out_dir=None, r_star_fraction: float = A.R_STAR_FR
     """Write OUT/report.md, OUT/tables/*.csv and OUT/figures/*.png (default OUT =
     RESULTS_DIR/report; `results_dir` may be a list of directories, merged by
     report_runs.load_runs, which then needs `out_dir`); everything is computed before anything is written, each
-    file is written atomically and report.md last. `served`: serve.serve's fresh
+    file is written atomically and report.md last. A report already in OUT is replaced (regenerated); an
+    OUT that holds a run or a runs/ folder is refused (run_folder.refuse_run_folder). `served`: serve.serve's fresh
     evaluations and provenance checks, rendered by `served_sections`. `finished_only`: analyse the
     finished runs alone and name the others as left out (the served evidence: a partial run's last
     evaluation is not its final value). Returns report.md's path."""
     dirs = list(results_dir) if isinstance(results_dir, (list, tuple)) else [results_dir]
     if out_dir is None and len(dirs) > 1:
         raise ValueError("a report of several results directories needs --out")
+    out = Path(out_dir) if out_dir is not None else Path(dirs[0]) / "report"
+    refuse_run_folder(out)  # a report is regenerated, never written among a run's files
     runs, left_out = load_runs(dirs), []
     if finished_only:
         left_out = [run_progress(r) for r in runs if not r.finished]
@@ -476,7 +480,6 @@ def build_report(results_dir, out_dir=None, r_star_fraction: float = A.R_STAR_FR
         if not runs:
             raise ValueError(f"no finished run in {', '.join(map(str, dirs))}")
     a = A.analyse(runs, r_star_fraction, final_evals, k_window, n_boot)
-    out = Path(out_dir) if out_dir is not None else Path(dirs[0]) / "report"
     claim_rows, diffs = claims(a), A.differences(a)
     sensitivity = window_sensitivity(runs, claim_rows, r_star_fraction, k_window, n_boot)
     figs = figures(a)

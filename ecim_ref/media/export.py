@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import copy
 import json
+import os
 import sys
 import warnings
 from pathlib import Path
@@ -127,22 +128,29 @@ def export_policy(checkpoint, fmt: str, out) -> tuple[Path, Path]:
     from ..evaluate import load_policy
     if fmt not in FORMATS:
         raise ValueError(f"unknown format {fmt!r}; one of {', '.join(FORMATS)}")
+    from ..files import atomic_write_text
+    from ..run_folder import refuse_run_file
+    out = Path(out)
+    js = out.with_name(out.name + ".json")
+    refuse_run_file(out)
+    refuse_run_file(js)
     ac, cfg = load_policy(checkpoint)
     spec = policy_spec(cfg, checkpoint, fmt)
     m = mean_policy(ac)
     num_obs = spec["input"]["shape"][1]
-    out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.name + ".tmp")
-    if fmt == "torchscript":
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            torch.jit.save(torch.jit.script(m), str(tmp))
-    else:
-        _export_onnx(m, num_obs, tmp)
-    tmp.replace(out)
-    js = out.with_name(out.name + ".json")
-    js.write_text(json.dumps(spec, indent=2) + "\n")
+    tmp = out.with_name(f".{out.name}.tmp{os.getpid()}")
+    try:
+        if fmt == "torchscript":
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                torch.jit.save(torch.jit.script(m), str(tmp))
+        else:
+            _export_onnx(m, num_obs, tmp)
+        os.replace(tmp, out)
+    finally:
+        tmp.unlink(missing_ok=True)
+    atomic_write_text(js, json.dumps(spec, indent=2) + "\n")
     return out, js
 
 
@@ -169,7 +177,9 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """The `export` subcommand's options."""
     p.add_argument("checkpoint", type=Path, help="a checkpoint.pt or policy.pt")
     p.add_argument("--format", choices=FORMATS, default="torchscript")
-    p.add_argument("--out", type=Path, required=True, help="e.g. policy.ts or policy.onnx; FILE.json is written beside it")
+    p.add_argument("--out", type=Path, required=True,
+                   help="e.g. policy.ts or policy.onnx; FILE.json is written beside it. Both are replaced if they "
+                        "exist (generated artefacts); a run's own file (config.json, policy.pt, ...) never")
     return p
 
 

@@ -76,8 +76,8 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("--level", type=int, default=0, help="terrain row (difficulty) to walk on (default 0)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", action="store_true", help="print the figures as JSON instead of tables")
-    p.add_argument("--out", type=Path, default=None, help="also write the figures as JSON")
-    p.add_argument("--diagram", type=Path, default=None, help="also draw the first command's contacts over 2 s (PNG)")
+    p.add_argument("--out", type=Path, default=None, help="also write the figures as JSON (a file there is replaced; never a run's own file)")
+    p.add_argument("--diagram", type=Path, default=None, help="also draw the first command's contacts over 2 s (PNG; replaced if it exists)")
     return p
 
 
@@ -325,8 +325,12 @@ def run(args) -> int:
     from ..evaluate import load_policy
     from ..files import atomic_write_bytes, atomic_write_text
     from .video import env_config_of
+    from ..run_folder import refuse_run_file
     if not (np.isfinite(args.seconds) and args.seconds > 0) or not (np.isfinite(args.settle) and args.settle >= 0):
         raise ValueError("--seconds must be positive and --settle non-negative")
+    for option, path in (("--out", args.out), ("--diagram", args.diagram)):
+        if path is not None:
+            refuse_run_file(path, option)
     ac, cfg = load_policy(args.checkpoint)
     commands = args.command or [(1.0, 0.0, 0.0)]
     env_cfg = env_config_of(cfg)

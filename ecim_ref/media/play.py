@@ -32,7 +32,9 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("checkpoint", type=Path, nargs="+",
                    help="a checkpoint.pt or policy.pt; two or more (runs of one task configuration, for example "
                         "PPO and ECIM on one terrain) walk side by side, each under every command")
-    p.add_argument("--out", type=Path, required=True, help="FILE.gif (Pillow) or FILE.mp4 (imageio-ffmpeg)")
+    p.add_argument("--out", type=Path, required=True,
+                   help="FILE.gif (Pillow) or FILE.mp4 (imageio-ffmpeg); a video there is replaced (a generated "
+                        "artefact, written whole or not at all), a run's own clip (RUN/videos/) never")
     p.add_argument("--terrain", default=None, help="default: the checkpoint's")
     p.add_argument("--level", type=int, default=0, help="terrain row (difficulty) the robots start on")
     p.add_argument("--command", type=command_arg, action="append",
@@ -71,6 +73,8 @@ def play(args) -> dict:
     suffix = Path(args.out).suffix.lower()
     if suffix not in (".gif", ".mp4"):
         raise ValueError(f"--out must end in .gif or .mp4, got {args.out}")
+    from ..run_folder import refuse_run_file
+    refuse_run_file(args.out)
     width = args.width or (640 if suffix == ".mp4" else 400)
     height = args.height or (480 if suffix == ".mp4" else 300)
     checkpoints = args.checkpoint
@@ -128,6 +132,12 @@ def _gl_failure(e: BaseException) -> bool:
 
 def run(args) -> int:
     """The `play` subcommand: 0 on success, 2 on a bad argument or file, 3 without a GL backend."""
+    from ..run_folder import FolderError, refuse_run_file
+    try:
+        refuse_run_file(args.out)  # before the GL backend loads
+    except FolderError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     try:
         from . import video
     except Exception as e:  # `import mujoco` loads the MUJOCO_GL backend and fails there when it is missing
