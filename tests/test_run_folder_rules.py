@@ -273,19 +273,19 @@ def test_a_full_disk_stops_the_run_with_one_line_and_keeps_the_last_checkpoint_a
 
 @pytest.mark.mujoco
 @pytest.mark.slow
-def test_a_run_stopped_between_its_kept_policy_and_its_checkpoint_writes_that_policy_on_resume(tmp_path,
-                                                                                             monkeypatch):
-    """The slim policies are written before the checkpoint of their iteration: a run that dies between
-    resumes from the checkpoint before and writes the policy again (after it, the policy would be lost)."""
+def test_a_run_that_dies_right_after_a_checkpoint_has_the_policy_kept_at_that_iteration(tmp_path, monkeypatch):
+    """The slim policies are written before the checkpoint of their iteration: a run that dies right after
+    that checkpoint resumes from it with the policy on disk (written after it, the policy would be lost:
+    the resume starts past its iteration)."""
     from ecim_ref import train as T
     T.train(_cfg(), tmp_path / "full", progress=False, keep_policy_at=(2,))
     real = T.Trainer.save
 
-    def die_at_2(self):
+    def die_after_2(self):
+        real(self)
         if self.iteration == 2:
             raise KeyboardInterrupt  # the process ends here
-        real(self)
-    monkeypatch.setattr(T.Trainer, "save", die_at_2)
+    monkeypatch.setattr(T.Trainer, "save", die_after_2)
     with pytest.raises(KeyboardInterrupt):
         T.train(_cfg(), tmp_path / "run", progress=False, keep_policy_at=(2,))
     monkeypatch.undo()
