@@ -92,13 +92,14 @@ def _run_of(path: Path) -> Path | None:
     return None
 
 
-def refuse_run_file(path: Path, option: str = "--out") -> None:
+def refuse_run_file(path: Path, option: str = "--out", given: Path | None = None) -> None:
     """FolderError if writing `path` would write onto a run's own file (run folder rules above): a run's
-    files are made by training only. Any other file is new or replaced (a generated artefact)."""
+    files are made by training only. Any other file is new or replaced (a generated artefact). `given`:
+    the option's value where `path` is a file made from it (export's FILE.json)."""
     run = _run_of(path)
     if run is not None:
-        raise FolderError(f"{option} {path} is a file of the run in {run}, which only training writes; "
-                          f"give another {option}")
+        what = f"{option} {path}" if given is None else f"{option} {given}: its {path.name}"
+        raise FolderError(f"{what} is a file of the run in {run}, which only training writes; give another {option}")
 
 
 def refuse_run_folder(folder: Path, option: str = "--out") -> None:

@@ -133,7 +133,7 @@ def export_policy(checkpoint, fmt: str, out) -> tuple[Path, Path]:
     out = Path(out)
     js = out.with_name(out.name + ".json")
     refuse_run_file(out)
-    refuse_run_file(js)
+    refuse_run_file(js, given=out)
     ac, cfg = load_policy(checkpoint)
     spec = policy_spec(cfg, checkpoint, fmt)
     m = mean_policy(ac)
