@@ -197,15 +197,21 @@ class Trainer:
         self.out.mkdir(parents=True, exist_ok=True)
         buf = io.BytesIO()
         torch.save(self.state_dict(), buf)
-        name = CHECKPOINT
         try:
             atomic_write_bytes(self.out / CHECKPOINT, buf.getvalue(), durable=True)
-            self.saved_at = self.iteration
-            for name, rows in ((METRICS, self.rows), (TIMING, self.timing), (EVAL, self.evals)):
-                if rows:
-                    write_csv(self.out / name, rows, durable=True)
         except OSError as e:
-            raise self._failed(name, e) from None
+            raise self._failed(CHECKPOINT, e) from None
+        self.saved_at = self.iteration
+        self.write_logs()
+
+    def write_logs(self) -> None:
+        """metrics.csv, timing.csv and eval.csv of the rows logged so far, each atomically."""
+        for name, rows in ((METRICS, self.rows), (TIMING, self.timing), (EVAL, self.evals)):
+            if rows:
+                try:
+                    write_csv(self.out / name, rows, durable=True)
+                except OSError as e:
+                    raise self._failed(name, e) from None
 
     def save_policy(self, name: str = POLICY) -> None:
         """OUT/policy.pt: the slim final policy (config, networks, position in the run;
@@ -279,6 +285,8 @@ def open_folder(cfg: C.TrainConfig, out: Path, resume: bool) -> str:
     the config.json of a run stopped before its first checkpoint: start at iteration 0 and keep the file).
     FolderError / CheckpointError with a one-line reason otherwise."""
     out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise FolderError(f"--out {out} is a file, not a run folder; give another --out")
     found = run_files(out)
     if not found:
         return "new"
@@ -345,12 +353,17 @@ def _train(cfg, out, how, progress, stop_after, evaluator, on_iteration, keep_po
     """train() in folder OUT, opened as `how` (open_folder), under OUT's writer lock."""
     remove_stale_temp_files(out)
     trainer = Trainer(cfg, out)
+    b = trainer.budget
     if how == "checkpoint":
         trainer.load_state_dict(load_checkpoint(out / CHECKPOINT))
+        if trainer.iteration >= b.iterations:  # the run is done: its logs and policy as the checkpoint has them
+            trainer.write_logs()  # (a kill right after the last checkpoint left them behind it)
+            if not (out / POLICY).is_file():
+                trainer.save_policy()
+            return trainer
     settings_for = getattr(evaluator, "settings_for", None)  # how the evaluator evaluates, for config.json
     if how != "kept":
         trainer.write_config(settings_for(trainer.budget) if settings_for else None)
-    b = trainer.budget
     done_here = 0
     bar = tqdm(total=b.iterations, initial=trainer.iteration, disable=not progress, dynamic_ncols=True,
                desc=f"{cfg.variant}/{cfg.terrain}/s{cfg.seed}", unit="it")

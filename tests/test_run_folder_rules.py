@@ -80,6 +80,7 @@ def test_a_folder_holding_a_run_is_refused_without_resume_and_left_as_it_was(tmp
     only_config.mkdir()
     (only_config / R.CONFIG).write_text("{}")
     assert "already holds a run (config.json)" in _one_line(cli("train", *SMOKE, "--out", only_config))
+    assert "is a file, not a run folder" in _one_line(cli("train", *SMOKE, "--out", only_config / R.CONFIG))
 
 
 def test_run_files_lists_the_files_of_a_run_and_only_those(tmp_path):
@@ -293,6 +294,32 @@ def test_a_run_that_dies_right_after_a_checkpoint_has_the_policy_kept_at_that_it
     a, b = (R.load_checkpoint(tmp_path / x / "policy_it2.pt") for x in ("full", "run"))
     assert a["iteration"] == b["iteration"] == 2
     assert all((a["ac"][k] == b["ac"][k]).all() for k in a["ac"])
+
+
+@pytest.mark.mujoco
+@pytest.mark.slow
+def test_a_run_that_dies_between_its_last_checkpoint_and_its_logs_gets_them_on_resume(tmp_path, monkeypatch):
+    """The last checkpoint is the whole run: a resume from it writes the logs it holds (a kill left them at
+    the checkpoint before) and trains nothing; config.json is not rewritten (the same inode)."""
+    from ecim_ref import train as T
+    full = tmp_path / "full"
+    T.train(_cfg(), full, progress=False)
+    real = T.Trainer.write_logs
+
+    def die_at_end(self):
+        if self.iteration == self.budget.iterations:
+            raise KeyboardInterrupt  # the process ends between checkpoint.pt and metrics.csv
+        real(self)
+    monkeypatch.setattr(T.Trainer, "write_logs", die_at_end)
+    with pytest.raises(KeyboardInterrupt):
+        T.train(_cfg(), tmp_path / "run", progress=False)
+    monkeypatch.undo()
+    run = tmp_path / "run"
+    assert R.logged_iterations(run) == 2 and R.load_checkpoint(run / R.CHECKPOINT)["iteration"] == 3
+    ino = os.stat(run / R.CONFIG).st_ino
+    assert T.train(_cfg(), run, resume=True, progress=False).iteration == 3
+    assert (run / R.METRICS).read_text() == (full / R.METRICS).read_text()
+    assert os.stat(run / R.CONFIG).st_ino == ino
 
 
 # ------------------------------------------------------------------- 5. every command that writes beside runs
