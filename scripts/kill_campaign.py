@@ -1,6 +1,6 @@
 """Kill -9 at chosen and random moments of short runs; every `--resume` must end bit-identical.
 
-    python scripts/kill_campaign.py [--kills 24] [--seed 0] [--reproduce-kills 3] [--workdir DIR]
+    python scripts/kill_campaign.py [--kills 24] [--seed 0] [--jobs 1] [--reproduce-kills 3] [--workdir DIR]
 
 The run folder's promise (ecim_ref/run_folder.py, train.py): a run killed at any moment loses at most the
 iterations since its last checkpoint, and `train --resume` then ends bit-identical to an uninterrupted
@@ -290,9 +290,39 @@ def train_cli(argv: list[str]) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, env=dict(os.environ, PYTHONPATH=str(ROOT)), timeout=900)
 
 
-def campaign(kills: int, seed: int, work: Path) -> tuple[int, int, int]:
-    """(kills, resumes checked, resumes that differ)."""
-    rng = random.Random(seed)
+def trial(i: int, rng: random.Random, work: Path, refs: dict, tls: dict) -> tuple[int, bool, str]:
+    """Trial i (1, 2, ...): (kills, whether its last resume differs, its line)."""
+    setup, kind = "AB"[(i - 1) % 2], KINDS[(i - 1) % len(KINDS)]
+    out = work / f"trial{i:02d}"
+    argv = [*COMMON, *SETUPS[setup], "--out", str(out)]
+    tl = tls[setup]
+    stop, wait, at = trigger(kind, tl, rng)
+    lines, kills = [], 0
+    what = attempt(argv, stop, wait, at)
+    if what.startswith("killed"):
+        kills += 1
+        lines.append(f"{kind}: {what}; left {state(out)}")
+    else:
+        lines.append(f"{kind}: not killed ({what})")
+    if i % 3 == 0 and what.startswith("killed"):  # kill the resume too, at a random time
+        what = attempt([*argv, "--resume"], "", None, rng.uniform(0.0, tl[-1][0]))
+        if what.startswith("killed"):
+            kills += 1
+            lines.append(f"resume {what}; left {state(out)}")
+    r = train_cli([*argv, "--resume"])
+    took_over = "taking it over" in r.stderr
+    diffs = [f"resume exited {r.returncode}: {r.stderr.strip()[-300:]}"] if r.returncode else compare(refs[setup], out)
+    shutil.rmtree(out, ignore_errors=True)
+    verdict = "identical" if not diffs else f"DIFFERS: {diffs}"
+    return kills, bool(diffs), (f"trial {i} ({setup}) " + "; ".join(lines) +
+                                f"; resume{' (lock taken over)' if took_over else ''}: {verdict}")
+
+
+def campaign(kills: int, seed: int, work: Path, jobs: int) -> tuple[int, int, int]:
+    """(kills, resumes checked, resumes that differ); `jobs` trials at a time."""
+    from concurrent.futures import ThreadPoolExecutor
+    if kills <= 0:
+        return 0, 0, 0
     refs, tls = {}, {}
     for name, extra in SETUPS.items():
         refs[name] = work / f"reference_{name}"
@@ -300,37 +330,13 @@ def campaign(kills: int, seed: int, work: Path) -> tuple[int, int, int]:
         print(f"reference {name}: {' '.join(extra)}: {tls[name][-1][0]:.1f} s, "
               f"{sum(e.startswith('iter ') for _, e in tls[name])} iterations", flush=True)
     n_kills = trials = bad = 0
-    while n_kills < kills:
-        setup = "AB"[trials % 2]
-        kind = KINDS[trials % len(KINDS)]
-        trials += 1
-        out = work / f"trial{trials:02d}"
-        argv = [*COMMON, *SETUPS[setup], "--out", str(out)]
-        tl = tls[setup]
-        stop, wait, at = trigger(kind, tl, rng)
-        lines = []
-        what = attempt(argv, stop, wait, at)
-        if what.startswith("killed"):
-            n_kills += 1
-            lines.append(f"{kind}: {what}; left {state(out)}")
-        else:
-            lines.append(f"{kind}: not killed ({what})")
-        if trials % 3 == 0 and what.startswith("killed"):  # kill the resume too, at a random time
-            what = attempt([*argv, "--resume"], "", None, rng.uniform(0.0, tl[-1][0]))
-            if what.startswith("killed"):
-                n_kills += 1
-                lines.append(f"resume {what}; left {state(out)}")
-        r = train_cli([*argv, "--resume"])
-        took_over = "taking it over" in r.stderr
-        if r.returncode != 0:
-            diffs = [f"resume exited {r.returncode}: {r.stderr.strip()[-300:]}"]
-        else:
-            diffs = compare(refs[setup], out)
-        bad += bool(diffs)
-        verdict = "identical" if not diffs else f"DIFFERS: {diffs}"
-        print(f"[{n_kills:2d} kills] trial {trials} ({setup}) " + "; ".join(lines) +
-              f"; resume{' (lock taken over)' if took_over else ''}: {verdict}", flush=True)
-        shutil.rmtree(out, ignore_errors=True)
+    with ThreadPoolExecutor(jobs) as pool:
+        while n_kills < kills:  # a batch of trials, each with its own generator (seed, trial)
+            batch = range(trials + 1, trials + 1 + jobs)
+            for k, differs, line in pool.map(lambda i: trial(i, random.Random(seed * 1000 + i), work, refs, tls),
+                                            batch):
+                n_kills, bad, trials = n_kills + k, bad + differs, trials + 1
+                print(f"[{n_kills:2d} kills] {line}", flush=True)
     return n_kills, trials, bad
 
 
@@ -383,15 +389,17 @@ def main(argv=None) -> int:
     p.add_argument("--kills", type=int, default=24, help="kills of train runs (at least; default 24)")
     p.add_argument("--reproduce-kills", type=int, default=3, help="kills of reproduce.sh --smoke (default 3)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--jobs", type=int, default=1, help="trials at a time (default 1)")
     p.add_argument("--workdir", type=Path, default=None, help="default: a temporary folder, removed at the end")
     a = p.parse_args(argv)
     work = a.workdir or Path(tempfile.mkdtemp(prefix="ecim_kill_campaign_"))
     work.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     try:
-        kills, trials, bad = campaign(a.kills, a.seed, work)
-        print(f"train: {kills} kills in {trials} trials; {trials - bad} of {trials} resumes identical to the "
-              f"uninterrupted run", flush=True)
+        kills, trials, bad = campaign(a.kills, a.seed, work, max(1, a.jobs))
+        if a.kills > 0:
+            print(f"train: {kills} kills in {trials} trials; {trials - bad} of {trials} resumes identical to the "
+                  f"uninterrupted run", flush=True)
         rkills, rbad = reproduce_campaign(a.reproduce_kills, a.seed, work) if a.reproduce_kills else (0, 0)
         if a.reproduce_kills:
             print(f"reproduce.sh --smoke: {rkills} kills; {a.reproduce_kills - rbad} of {a.reproduce_kills} resumed "
