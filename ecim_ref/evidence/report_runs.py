@@ -172,18 +172,16 @@ def _checked(runs: list[Run], where: str) -> list[Run]:
 
 def cell_differences(cell: list[Run]) -> list[str]:
     """The fields (dotted) in which the configurations of a cell's runs differ, the seed and the execution-only
-    keys aside, each config.json read as `settings.from_dict` loads it (an older file's missing keys filled)."""
+    keys aside (`settings.config_differences`: an older config.json's missing keys take their legacy values)."""
+    import dataclasses
+
     from .. import settings as S
-    from .plan import _diff, expected_config
-    cfgs = []
-    for r in cell:
-        if not r.config:
-            continue
-        try:
-            cfgs.append({**expected_config(S.from_dict(r.config)), "seed": 0})
-        except ValueError:
-            continue  # a config.json that no longer loads is reported by the provenance check, not here
-    return sorted({k for c in cfgs[1:] for k in _diff(cfgs[0], c)})
+    cfgs = [r.config for r in cell if r.config]
+    try:
+        base = dataclasses.replace(S.from_dict(cfgs[0]), seed=0) if cfgs else None
+        return sorted({k for c in cfgs[1:] for k in S.config_differences({**c, "seed": 0}, base)})
+    except ValueError:
+        return []  # a config.json that no longer loads is reported by the provenance check, not here
 
 
 def _merge(loaded: list[tuple[Path, list[Run]]]) -> list[Run]:
