@@ -147,10 +147,12 @@ class EnvConfig:
     """robots start on a random row in [0, max_init_terrain_level]."""
     num_rows: AtLeastOne = 10
     """terrain rows (difficulty levels)."""
-    num_cols: AtLeastOne = 4
-    """terrain columns (replicas of the terrain type)."""
+    num_cols: AtLeastOne = 20
+    """terrain columns (replicas of the terrain type; legged_gym's 20)."""
     tile_size: Positive = 8.0
     """side of one terrain tile, metres."""
+    border: NonNegative = 25.0
+    """flat border around the tiles of a height field, metres (legged_gym's 25: wide enough that no robot walks off it within an episode, tests/test_terrain.py)."""
     randomize_reset: bool = False
     """legged_gym's reset randomisation (xy offset, base velocity, joint angles x U(0.5, 1.5)); off: one identical initial pose (paper Sec. 4.1)."""
     ground_friction: Positive = 1.0
@@ -306,6 +308,13 @@ PRE_PLANT = dict(haa_stop=True, base_inertia="menagerie", actuator="pd", joint_d
                  impratio=1.0, noslip_iterations=3)
 """The EnvConfig values of the plant before legged_gym's robot was modelled (Menagerie's figures, an ideal
 PD): what a config.json without the `actuator` key ran with (settings.from_dict fills them in)."""
+
+PRE_GRID = dict(num_cols=4, border=5.0)
+"""The terrain grid before legged_gym's (10 x 4 tiles of 8 m inside a 5 m border, 90 x 42 m): what a config.json
+without the `border` key ran on (settings.from_dict fills them in; one that records num_cols keeps its own)."""
+
+OLD_GRID = ("env.num_cols=4", "env.border=5")
+"""PRE_GRID as `--set` settings: the grid of the evidence set's committed runs (plan.EVIDENCE)."""
 
 LEGGED_GYM_FLAT = ("env.rewards.orientation=-5", "env.rewards.torques=-2.5e-5", "env.rewards.feet_air_time=2",
                    "env.heading_command=false", "env.resampling_time_s=4",

@@ -24,7 +24,7 @@ import types
 import typing
 from pathlib import Path
 
-from .config import ENGINES, PRE_PLANT, Bounds, ECIMConfig, RewardScales, TrainConfig, variant_config
+from .config import ENGINES, PRE_GRID, PRE_PLANT, Bounds, ECIMConfig, RewardScales, TrainConfig, variant_config
 
 
 # ---------------------------------------------------------------------------
@@ -271,7 +271,8 @@ def from_dict(d: dict) -> TrainConfig:
     """The TrainConfig of a saved config.json (or to_dict) dict, validated: tuples
     and nested dataclasses restored, `ecim` None or an ECIMConfig. Keys of
     LEGACY_KEYS are renamed, DERIVED_KEYS skipped, any other unknown key is an
-    error; fields missing from an older file take today's defaults."""
+    error; the values an older file ran with but does not record are filled in
+    (`with_legacy_values`), any other missing field takes today's default."""
     if not isinstance(d, dict):
         raise ValueError(f"a config must be a mapping, got {type(d).__name__}")
     d = copy.deepcopy(d)
@@ -287,11 +288,20 @@ def from_dict(d: dict) -> TrainConfig:
             if new_leaf in holder:
                 raise ValueError(f"config has both {old} (legacy) and {new}")
             holder[new_leaf] = holder.pop(old_leaf)
+    return validate(_build(TrainConfig, with_legacy_values(d), ""))
+
+
+def with_legacy_values(d: dict) -> dict:
+    """A copy of a config dict with the values an older config.json ran with but does not record: PRE_PLANT
+    where it has no `env.actuator` (written before the plant settings), PRE_GRID where it has no `env.border`
+    (written before legged_gym's grid); the keys it records are kept."""
+    d = copy.deepcopy(d)
     env = d.get("env")
-    if isinstance(env, dict) and "actuator" not in env:  # written before the plant settings existed
-        for k, v in PRE_PLANT.items():
-            env.setdefault(k, v)
-    return validate(_build(TrainConfig, d, ""))
+    for marker, values in (("actuator", PRE_PLANT), ("border", PRE_GRID)):
+        if isinstance(env, dict) and marker not in env:
+            for k, v in values.items():
+                env.setdefault(k, v)
+    return d
 
 
 def load_config(path) -> TrainConfig:

@@ -17,8 +17,9 @@ What the paper leaves open and what we chose
     * World frame: tile (r, c) covers x in [r L, (r+1) L], y in [c L, (c+1) L]
       and ``heights[i, j]`` is the height at x = -border + i h, y = -border + j h
       (h = horizontal_scale). The grid has rows*L/h + 2*border/h + 1 samples
-      along x, so it spans exactly [-border, rows L + border] (defaults: 901 x
-      421 samples, 90 m x 42 m, from (-5, -5) to (85, 37)).
+      along x, so it spans exactly [-border, rows L + border] (defaults, legged_gym's
+      grid of 10 x 20 tiles inside 25 m: 1301 x 2101 samples, 130 m x 210 m, from
+      (-25, -25) to (105, 185); before it, 10 x 4 tiles inside 5 m, 90 m x 42 m).
     * Every tile has a flat square spawn platform at its centre (3 m side; 4 m
       for stepping stones, as in Rudin et al.) and every tile edge is at height
       0, so tiles join their neighbours and the border without a jump.
@@ -199,16 +200,20 @@ class Terrain:
         lo, hi = float(self.heights.min()), float(self.heights.max())
         return lo if lo == hi else None
 
-    @functools.cached_property
-    def _triangle_planes(self) -> np.ndarray:
+    def _triangle_planes(self, dtype=np.float64) -> np.ndarray:
         """[2 * cells, 3]: for triangle t of cell (i, j), row 2 (i (ny - 1) + j) + t holds
         (h00, A, B) with h = h00 + A max(u, v) + B min(u, v) on it: t = 0 is the
-        triangle (00, 10, 11) where u >= v, t = 1 the triangle (00, 01, 11)."""
+        triangle (00, 10, 11) where u >= v, t = 1 the triangle (00, 01, 11). Computed
+        in float64 and stored as `dtype`, a band of rows at a time, and not kept (in
+        float64 the table of the default grid is 131 MB)."""
         h = self.heights.astype(np.float64)
-        h00, h10, h01, h11 = h[:-1, :-1], h[1:, :-1], h[:-1, 1:], h[1:, 1:]
-        lower = np.stack([h00, h10 - h00, h11 - h10], axis=-1)  # u >= v: h00 + (h10-h00) u + (h11-h10) v
-        upper = np.stack([h00, h01 - h00, h11 - h01], axis=-1)  # v > u:  h00 + (h01-h00) v + (h11-h01) u
-        return np.stack([lower, upper], axis=-2).reshape(-1, 3)
+        out = np.empty((h.shape[0] - 1, h.shape[1] - 1, 2, 3), dtype)
+        for a in range(0, h.shape[0] - 1, 128):
+            b = min(a + 128, h.shape[0] - 1)
+            h00, h10, h01, h11 = h[a:b, :-1], h[a + 1:b + 1, :-1], h[a:b, 1:], h[a + 1:b + 1, 1:]
+            out[a:b, :, 0] = np.stack([h00, h10 - h00, h11 - h10], axis=-1)  # u >= v: h00 + (h10-h00) u + (h11-h10) v
+            out[a:b, :, 1] = np.stack([h00, h01 - h00, h11 - h01], axis=-1)  # v > u:  h00 + (h01-h00) v + (h11-h01) u
+        return out.reshape(-1, 3)
 
     @functools.cached_property
     def _torch_planes(self) -> dict:
@@ -224,7 +229,8 @@ class Terrain:
         """
         key = (x.device, x.dtype)
         if key not in self._torch_planes:
-            self._torch_planes[key] = torch.as_tensor(self._triangle_planes, dtype=x.dtype, device=x.device)
+            table = self._triangle_planes(np.float32 if x.dtype == torch.float32 else np.float64)
+            self._torch_planes[key] = torch.as_tensor(table, dtype=x.dtype, device=x.device)
         planes = self._torch_planes[key]
         nx, ny = self.heights.shape
         inv = 1.0 / self.horizontal_scale
@@ -294,8 +300,8 @@ class Terrain:
             model.geom_rbound[g] = np.linalg.norm(size[:3])
 
 
-def make_terrain(name: str, num_rows: int = 10, num_cols: int = 4, tile_size: float = 8.0,
-                 border: float = 5.0, horizontal_scale: float = 0.1, seed: int = 0,
+def make_terrain(name: str, num_rows: int = 10, num_cols: int = 20, tile_size: float = 8.0,
+                 border: float = 25.0, horizontal_scale: float = 0.1, seed: int = 0,
                  difficulties=None) -> Terrain:
     """Build terrain `name` (one of TERRAINS); see the module docstring."""
     if name not in TERRAINS:

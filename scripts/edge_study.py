@@ -2,12 +2,14 @@
 
     python scripts/edge_study.py POLICY [POLICY ...] [--robots 512] [--seconds 20] [--seed 0] [--mean] [--nthread 2]
 
-The terrain (`terrain.make_terrain`) is `num_rows` x `num_cols` tiles of 8 m inside a flat border of
-5 m: 90 x 42 m for the defaults (10 x 4 tiles). legged_gym's is 10 x 20 tiles inside a border of
-25 m. A robot that leaves the height field meets no ground: it falls, nothing ends its episode (legged_gym
-ends one on base contact only), and the episode runs on until its time-out or until MuJoCo gives up on
-the simulation (the task's `unstable`). With 5 m of border, a robot on an outer row or column that keeps
-walking away from the centre reaches the edge within 9 m.
+The terrain (`terrain.make_terrain`) is `num_rows` x `num_cols` tiles of 8 m inside a flat border
+(`EnvConfig.border`), each policy's own grid from its config.json: today's default is legged_gym's, 10 x 20
+tiles inside 25 m (130 x 210 m); the runs trained before it had 10 x 4 inside 5 m (90 x 42 m, a config.json
+without the border field). A robot that leaves the height field meets no ground: it falls, nothing ends its
+episode (legged_gym ends one on base contact only), and the episode runs on until its time-out or until
+MuJoCo gives up on the simulation (the task's `unstable`). With 5 m of border, a robot on an outer row or
+column that keeps walking away from the centre reaches the edge within 9 m; with 25 m, within 29 m, more
+than one episode at the fastest command covers (tests/test_terrain.py).
 
 This rolls each POLICY (a policy.pt or checkpoint.pt) out on its own task in its training conditions
 (randomisation, pushes, command resampling, the curriculum; actions sampled from the policy's Gaussian

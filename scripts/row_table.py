@@ -7,7 +7,7 @@ so its means mix the terrain's difficulty with the command, and a robot that sta
 walks off a stone can score alike. Here every row gets the same 8 fixed evaluation commands
 (`evaluate.DEFAULT_COMMANDS`, one robot each) in the evaluation's clean conditions and on its terrain
 (`evaluate.rollout`: `config.EVAL_OFF`, the terrain of `evaluate.EVAL_SEED`; two of a row's robots on each
-of its 4 tiles), for each
+of its 4 tiles on the grid before legged_gym's, each on a tile of its own on its 20 columns), for each
 RESULTS/runs/<variant>/<terrain>/seed<k>/policy.pt on its own plant. A cell gives, for one run and row:
 
 - walked: the distance the five commands without a yaw rate travelled over the distance they asked for,
@@ -70,7 +70,7 @@ def measure(policy_path, terrain: str, rows, seconds: float, nthread: int = 2) -
     from ecim_ref.evaluate import DEFAULT_COMMANDS, EVAL_SEED, load_policy, rollout
     ac, cfg = load_policy(policy_path)
     # command-major: env.AnymalEnv gives robot i the column i * num_cols // N, so each row's 8 robots stand on
-    # all the terrain's columns (two on each of 4), not on one tile
+    # the terrain's columns (two on each of 4 on the grid before legged_gym's; on its 20, each on its own), not on one tile
     commands = [c for c in DEFAULT_COMMANDS for _ in rows]
     levels = np.tile(np.asarray(rows), len(DEFAULT_COMMANDS))
     r = rollout(ac.act_inference, terrain, commands, seconds, EVAL_SEED, nthread, "cpu", S.from_dict(cfg).env,

@@ -67,15 +67,15 @@ def probe_points(t, rng, n_uniform=200, n_edge=100):
 @pytest.mark.mujoco
 def test_defaults_shape_and_frame():
     t = make_terrain("flat")
-    assert t.heights.shape == (901, 421) and t.heights.dtype == np.float32
-    assert not t.heights.any() and t.corner == (-5.0, -5.0)
+    assert t.heights.shape == (1301, 2101) and t.heights.dtype == np.float32   # legged_gym's grid
+    assert not t.heights.any() and t.corner == (-25.0, -25.0)
     assert np.allclose(t.difficulties, np.arange(10) / 10)
-    r, c = np.meshgrid(np.arange(10), np.arange(4), indexing="ij")
+    r, c = np.meshgrid(np.arange(10), np.arange(20), indexing="ij")
     assert np.allclose(t.origins[..., 0], (r + 0.5) * 8) and np.allclose(t.origins[..., 1], (c + 0.5) * 8)
     assert not t.origins[..., 2].any()
     m, _ = compiled(t)
-    assert (m.hfield_nrow[0], m.hfield_ncol[0]) == (421, 901)
-    assert np.allclose(m.hfield_size[0, :2], [45.0, 21.0]) and np.allclose(m.geom_pos[0, :2], [40, 16])
+    assert (m.hfield_nrow[0], m.hfield_ncol[0]) == (2101, 1301)
+    assert np.allclose(m.hfield_size[0, :2], [65.0, 105.0]) and np.allclose(m.geom_pos[0, :2], [40, 80])
     assert np.allclose(m.geom_friction[0, 0], 1.0)
     assert (m.geom_contype[0], m.geom_conaffinity[0]) == (1, 2)       # robot geoms are 2 / 1
 
@@ -309,3 +309,31 @@ def test_a_foot_on_a_flat_height_field_touches_as_on_the_plane():
     c = pf.sphere_contacts()
     assert c["plane"][0] == 1 and c["height field"][0] == 1
     assert c["height field"][1] == pytest.approx(c["plane"][1], rel=1e-6)
+
+
+@pytest.mark.mujoco
+@pytest.mark.parametrize("name", [t for t in TERRAINS if t != "flat"])
+def test_no_robot_in_training_conditions_can_leave_the_height_field_within_an_episode(name):
+    """The border covers one episode: a robot that spawns at any tile's origin (the curriculum reaches every
+    row, the robots are spread over every column) and moves for a whole episode at the fastest speed of the
+    training conditions (the largest command |(vx, vy)|, which the heading command can point anywhere, or a
+    push's, whichever is larger; plus the reset's xy offset when it is randomised) stays on the height field.
+    Off it a robot meets no ground and learns from falls that nothing ends (scripts/edge_study.py)."""
+    import math
+    from ecim_ref.config import EnvConfig
+    from ecim_ref.env import AnymalEnv
+    cfg = EnvConfig()  # training conditions: the defaults
+    env = AnymalEnv(name, 1, cfg=cfg)
+    (vx_lo, vx_hi), (vy_lo, vy_hi) = cfg.command_ranges[:2]
+    speed = math.hypot(max(abs(vx_lo), abs(vx_hi)), max(abs(vy_lo), abs(vy_hi)))
+    if cfg.push_robots:
+        speed = max(speed, math.sqrt(2) * cfg.max_push_vel_xy)
+    reach = speed * env.max_episode_length * env.dt + (math.sqrt(2) if cfg.randomize_reset else 0.0)
+    t = env.terrain
+    (x0, y0), h = t.corner, t.horizontal_scale
+    x1, y1 = x0 + (t.heights.shape[0] - 1) * h, y0 + (t.heights.shape[1] - 1) * h
+    o = env._origins_table.numpy()[..., :2].reshape(-1, 2)  # every tile a robot can spawn on
+    assert len(o) == cfg.num_rows * cfg.num_cols
+    room = np.minimum.reduce([o[:, 0] - x0, x1 - o[:, 0], o[:, 1] - y0, y1 - o[:, 1]])
+    assert reach < room.min(), (f"{name}: a robot can move {reach:.2f} m in one episode, the border leaves "
+                                f"{room.min():.2f} m from the nearest origin")

@@ -119,7 +119,7 @@ EVIDENCE = Plan(waves=(Wave({"flat": C.VARIANTS}),
                        Wave({t: PAIR for t in C.TERRAIN_GROUPS["complex"]}),
                        Wave({t: PAIR for t in C.TERRAIN_GROUPS["medium"]}),
                        Wave({"stairs_up": ABLATIONS}, optional=True)),
-                seeds=3, overrides=("ppo.actor_hidden=128,64,32", "ppo.critic_hidden=128,64,32"),
+                seeds=3, overrides=("ppo.actor_hidden=128,64,32", "ppo.critic_hidden=128,64,32", *C.OLD_GRID),
                 terrain_overrides={"flat": ("iterations=500", *C.LEGGED_GYM_FLAT)},
                 keep_policy_at={})
 """The evidence set, trained by `--standard` and served from evidence/ by `--quick`, in four waves:
@@ -131,7 +131,9 @@ reward there had reached 97 % of its 1000-iteration value on the plant before (e
 Slope and rough kept their policy at iteration 500 as well (`keep_policy_at`), so that their runs
 could be cut to 500 (`cut`) if both methods plateaued by then (evidence/README.md's rule); seed 1
 failed that rule on both (slope: ECIM's final reward 2.9 % below its 1000-iteration value; rough:
-PPO's 2.4 %), so they train 1000 iterations and keep no policy at 500."""
+PPO's 2.4 %), so they train 1000 iterations and keep no policy at 500. Every run of it is on the grid it was
+trained on, 10 x 4 tiles inside a 5 m border (config.OLD_GRID; today's default is legged_gym's 10 x 20 inside 25 m),
+so that its runs stay comparable among themselves."""
 EVIDENCE_DIR = Path(__file__).resolve().parents[2] / "evidence"
 """The committed evidence: EVIDENCE_DIR/runs/<variant>/<terrain>/seed<k>/."""
 ALL = Plan(waves=per_terrain({t: C.VARIANTS for t in PAPER_TERRAINS}), seeds=1,
@@ -206,7 +208,7 @@ def refresh_status(run: PlannedRun) -> PlannedRun:
         found = json.loads(cfg_path.read_text())
     except (OSError, ValueError) as e:
         raise ValueError(f"cannot read {cfg_path}: {e}")
-    diff = _diff(found, expected_config(run.cfg))
+    diff = _diff(S.with_legacy_values(found), expected_config(run.cfg))  # a file without a field it ran with
     if diff:
         raise ValueError(f"{run.out} holds a run with another configuration (differs in {', '.join(diff[:4])}"
                          f"{', ...' if len(diff) > 4 else ''}); use another --out or remove that folder")
