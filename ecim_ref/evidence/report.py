@@ -278,6 +278,8 @@ def render_markdown(a: Analysis, figure_names, claim_rows: list[dict], diffs: li
              else "All runs are finished.")
           + (f" Runs without evaluations (metrics missing, Steps-to-R* censored at 0): {', '.join(no_eval)}."
              if no_eval else ""),
+          "* Ground (each run's config.json; one grid per terrain): " + "; ".join(
+              f"{t}: {next(r.grid for r in a.runs if r.terrain == t)}" for t in a.terrains) + ".",
           "* Every reward number comes from the periodic fixed-row evaluations (`eval.csv`: deterministic policy, "
           "the same rows, commands and seeds each time; reward = eq. (17) over the evaluation episode, mean over the "
           "evaluation robots), never from the training episodes, whose rows the curriculum changes.",

@@ -32,6 +32,11 @@ What the paper leaves open and what we chose
   `reproduce.sh --plan`) are read as one: every run of every directory, the
   checks above over all of them; the same variant, terrain and seed in two
   directories is an error naming both, never a silent choice.
+* The ground of a run is read from its config.json (`grid_text`: the rows,
+  columns, tile size and border of its height field; a file without the
+  border field ran on the 5 m one, config.PRE_GRID); runs of one terrain on
+  different grids are an error, so no cell pools them. Flat ground is a
+  plane whatever the grid.
 
 References
 ----------
@@ -40,6 +45,7 @@ Python `csv` module documentation (DictReader).
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import re
@@ -48,7 +54,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import PAPER_TERRAINS, TERRAINS, VARIANTS
+from ..config import PAPER_TERRAINS, TERRAINS, VARIANTS, EnvConfig
+from ..settings import with_legacy_values
 from ..files import read_numbers
 
 ORDER = PAPER_TERRAINS + tuple(t for t in TERRAINS if t not in PAPER_TERRAINS)
@@ -63,6 +70,7 @@ class Run:
     budget: dict
     rows: dict = field(default_factory=dict)  # column -> np.ndarray over iterations
     evals: list = field(default_factory=list)  # dicts of floats
+    grid: str = ""  # the ground it was trained on (grid_text)
 
     @property
     def finished(self) -> bool:
@@ -75,6 +83,22 @@ class Run:
     def ev(self, key: str) -> np.ndarray:
         """An eval.csv column over the run's evaluations (NaN where missing)."""
         return np.array([e.get(key, math.nan) for e in self.evals], dtype=np.float64)
+
+
+def grid_text(terrain: str, env) -> str:
+    """The ground of a run on `terrain` with config.json's `env` (legacy values filled in, today's defaults for
+    what it lacks, as settings.from_dict reads it): "a plane" on flat ground, else its height field's grid,
+    e.g. "10 x 20 tiles of 8 m inside a 25 m border (130 m x 210 m)"."""
+    if terrain == "flat":
+        return "a plane"
+    if env is None:
+        env = {}
+    if not isinstance(env, dict):
+        raise TypeError(f"env must be a mapping, got {env!r}")
+    env = {**dataclasses.asdict(EnvConfig()), **with_legacy_values({"env": env})["env"]}
+    rows, cols, tile, border = int(env["num_rows"]), int(env["num_cols"]), float(env["tile_size"]), float(env["border"])
+    return (f"{rows} x {cols} tiles of {tile:g} m inside a {border:g} m border "
+            f"({rows * tile + 2 * border:g} m x {cols * tile + 2 * border:g} m)")
 
 
 def _read_csv(path: Path) -> tuple[dict, list]:
@@ -96,6 +120,7 @@ def load_run(run_dir, variant: str | None = None, terrain: str | None = None, se
         cfg = json.loads((sdir / "config.json").read_text())
         budget = {k: int(cfg["resolved_budget"][k]) for k in ("num_envs", "num_steps", "iterations")}
         budget["name"] = str(cfg.get("budget", "?"))
+        grid = grid_text(str(terrain or cfg.get("terrain", "?")), cfg.get("env"))
     except (OSError, ValueError, KeyError, TypeError) as e:
         raise ValueError(f"{sdir / 'config.json'}: missing or malformed ({type(e).__name__}: {e})")
     if (variant is not None and cfg.get("variant", variant) != variant) or \
@@ -104,7 +129,8 @@ def load_run(run_dir, variant: str | None = None, terrain: str | None = None, se
     if not (sdir / "metrics.csv").is_file():
         raise ValueError(f"no metrics.csv in {sdir}")
     run = Run(str(variant or cfg.get("variant", "?")), str(terrain or cfg.get("terrain", "?")),
-              int(seed if seed is not None else cfg.get("seed", 0)), budget, _read_csv(sdir / "metrics.csv")[0])
+              int(seed if seed is not None else cfg.get("seed", 0)), budget, _read_csv(sdir / "metrics.csv")[0],
+              grid=grid)
     if (sdir / "eval.csv").is_file():
         run.evals = _read_csv(sdir / "eval.csv")[1]
     return run
@@ -149,7 +175,7 @@ def load_runs(results_dir) -> list[Run]:
 
 def _checked(runs: list[Run], where: str) -> list[Run]:
     """The runs in report order, if they share robots and steps per iteration and the runs of
-    each terrain share their iterations (a plan may stop flat ground earlier than rough)."""
+    each terrain share their iterations (a plan may stop flat ground earlier than rough) and their grid."""
     sizes = {(r.budget["num_envs"], r.budget["num_steps"]) for r in runs}
     if len(sizes) > 1:
         raise ValueError(f"runs under {where} use different robots x steps {sorted(sizes)}; report one size at a time")
@@ -158,6 +184,10 @@ def _checked(runs: list[Run], where: str) -> list[Run]:
         if len(its) > 1:
             raise ValueError(f"runs on {t} under {where} use different iterations {sorted(its)}; the runs of one "
                              "terrain must share their budget")
+        grids = {r.grid for r in runs if r.terrain == t}
+        if len(grids) > 1:
+            raise ValueError(f"runs on {t} under {where} were trained on different grounds ({'; '.join(sorted(grids))}); "
+                             "report one grid at a time")
     return sorted(runs, key=lambda r: (VARIANTS.index(r.variant), ORDER.index(r.terrain), r.seed))
 
 

@@ -317,6 +317,28 @@ def test_terrains_may_differ_in_iterations_but_not_within_one(tmp_path):
         R.build_report(other)
 
 
+def test_runs_of_one_terrain_on_two_grids_are_never_pooled(tmp_path):
+    """A cell pools seeds; a run on the 5 m-border grid (a config.json without the border field) and one on
+    legged_gym's 25 m one are different experiments, so the report names each terrain's grid and refuses the mix."""
+    import json
+    for s in (1, 2):
+        for v in ("ppo", "ecim"):
+            write_run(tmp_path, v, "flat", s)
+            d = write_run(tmp_path, v, "rough", s)
+            cfg = json.loads((d / "config.json").read_text())
+            cfg["env"] = dict(num_rows=10, num_cols=4, tile_size=8.0)  # written before the border field: 5 m
+            (d / "config.json").write_text(json.dumps(cfg))
+    md = R.build_report(tmp_path, final_evals=FINAL).read_text()
+    assert ("* Ground (each run's config.json; one grid per terrain): flat: a plane; rough: 10 x 4 tiles of 8 m "
+            "inside a 5 m border (90 m x 42 m).") in md
+    d = tmp_path / "runs" / "ppo" / "rough" / "seed2"
+    cfg = json.loads((d / "config.json").read_text())
+    cfg["env"].update(num_cols=20, border=25.0)
+    (d / "config.json").write_text(json.dumps(cfg))
+    with pytest.raises(ValueError, match="runs on rough under .* were trained on different grounds .*report one grid"):
+        R.build_report(tmp_path)
+
+
 def test_table2_estimate_is_the_paired_one_when_seed_sets_differ(tmp_path):
     """PPO with seeds 1-3 and ECIM with 1-2 (a set still being trained): Table 2's % change is
     the paired estimate over seeds 1-2, the one its interval is about, not the means of all seeds."""
