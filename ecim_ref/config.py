@@ -153,6 +153,8 @@ class EnvConfig:
     """side of one terrain tile, metres."""
     border: NonNegative = 25.0
     """flat border around the tiles of a height field, metres (legged_gym's 25: wide enough that no robot walks off it within an episode, tests/test_terrain.py)."""
+    stone_depth: Positive = 10.0
+    """depth of the holes between stepping stones, metres (legged_gym's 10)."""
     randomize_reset: bool = False
     """legged_gym's reset randomisation (xy offset, base velocity, joint angles x U(0.5, 1.5)); off: one identical initial pose (paper Sec. 4.1)."""
     ground_friction: Positive = 1.0
@@ -309,11 +311,12 @@ PRE_PLANT = dict(haa_stop=True, base_inertia="menagerie", actuator="pd", joint_d
 """The EnvConfig values of the plant before legged_gym's robot was modelled (Menagerie's figures, an ideal
 PD): what a config.json without the `actuator` key ran with (settings.from_dict fills them in)."""
 
-PRE_GRID = dict(num_cols=4, border=5.0)
-"""The terrain grid before legged_gym's (10 x 4 tiles of 8 m inside a 5 m border, 90 x 42 m): what a config.json
-without the `border` key ran on (settings.from_dict fills them in; one that records num_cols keeps its own)."""
+PRE_GRID = dict(num_cols=4, border=5.0, stone_depth=1.0)
+"""The ground before legged_gym's grid (10 x 4 tiles of 8 m inside a 5 m border, 90 x 42 m; holes 1 m deep between
+the stepping stones): what a config.json without the `border` key ran on (settings.from_dict fills them in; one
+that records num_cols keeps its own)."""
 
-OLD_GRID = ("env.num_cols=4", "env.border=5")
+OLD_GRID = ("env.num_cols=4", "env.border=5", "env.stone_depth=1")
 """PRE_GRID as `--set` settings: the grid of the evidence set's committed runs (plan.EVIDENCE)."""
 
 LEGGED_GYM_FLAT = ("env.rewards.orientation=-5", "env.rewards.torques=-2.5e-5", "env.rewards.feet_air_time=2",

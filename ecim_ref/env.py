@@ -105,7 +105,8 @@ class AnymalEnv:
         self.cfg = cfg = cfg or EnvConfig()
         self.num_envs, self.device = int(num_envs), torch.device(device)
         self.terrain = terrain_mod.make_terrain(terrain, num_rows=cfg.num_rows, num_cols=cfg.num_cols,
-                                                tile_size=cfg.tile_size, border=cfg.border, seed=seed)
+                                                tile_size=cfg.tile_size, border=cfg.border, seed=seed,
+                                                stone_depth=cfg.stone_depth)
         self.model = load_model(self.terrain, cfg)
         engine = resolve_engine(engine, device)  # "auto": warp on a CUDA device, else batch
         self.engine = make_engine(engine, self.model, self.num_envs, nthread, "cpu" if engine == "batch" else device)

@@ -40,7 +40,10 @@ What the paper leaves open and what we chose
       d = 0 and 0.1 m otherwise (Rudin et al.'s code; "0.05 + 0.05 d" would be
       a smooth variant), laid as their code lays them: bands of stones along y,
       each band shifted along x by its own random offset. Stone tops at 0,
-      holes 1 m deep (Rudin et al.: 10 m).
+      holes `stone_depth` deep: 10 m by default, as Rudin et al.'s (1 m in the
+      runs trained before legged_gym's grid; with 10 m the height scan's
+      points inside a hole's V read the clip's full depth but for its outer
+      tenth, as their lookup of the lowest neighbouring sample does).
     * Lengths are snapped to whole samples (nearest, halves up, at least one):
       with h = 0.1 a tread is 0.3 m. The stones' size and gap are truncated
       instead, as Rudin et al.'s code does (int(length / h)): with h = 0.1 the
@@ -78,7 +81,7 @@ ROUGH_AMPLITUDE = 0.05    # m, noise in [-A, A]
 ROUGH_STEP = 0.005        # m, noise quantum
 ROUGH_CELL = 0.2          # m, spacing of the noise lattice
 TREAD = 0.31              # m
-STONE_DEPTH = 1.0         # m below the stones
+STONE_DEPTH = 10.0        # m below the stones (Rudin et al.'s), make_terrain's default
 BASE = 1.0                # m, thickness of the hfield's solid base below its lowest point
 
 
@@ -118,7 +121,8 @@ def _noise(n: int, hs: float, rng: np.random.Generator) -> np.ndarray:
     return np.clip(interp @ coarse @ interp.T, -ROUGH_AMPLITUDE, ROUGH_AMPLITUDE)
 
 
-def _tile(name: str, d: float, n: int, hs: float, rng: np.random.Generator) -> np.ndarray:
+def _tile(name: str, d: float, n: int, hs: float, rng: np.random.Generator,
+          stone_depth: float = STONE_DEPTH) -> np.ndarray:
     """Heights [n, n] of one tile; sample (0, 0) is its corner, (n/2, n/2) its centre."""
     c = n // 2
     k = np.arange(n)
@@ -138,10 +142,11 @@ def _tile(name: str, d: float, n: int, hs: float, rng: np.random.Generator) -> n
         step = np.clip(-(-(ring - half) // tread), 0, steps)   # ceil: 0 on the platform
         sign = -1.0 if name == "stairs_up" else 1.0
         return sign * riser(d) * (steps - step)
-    return _stones(d, n, hs, rng, ring)
+    return _stones(d, n, hs, rng, ring, stone_depth)
 
 
-def _stones(d: float, n: int, hs: float, rng: np.random.Generator, ring: np.ndarray) -> np.ndarray:
+def _stones(d: float, n: int, hs: float, rng: np.random.Generator, ring: np.ndarray,
+            stone_depth: float = STONE_DEPTH) -> np.ndarray:
     """Heights [n, n] of a stepping-stones tile: bands of stones along y, each band shifted along x by
     its own random offset in [0, size) samples (Rudin et al.'s layout), stone size and gap truncated to
     whole samples as their code does (so a gap under one sample vanishes: with h = 0.1 the d = 0 row is
@@ -152,7 +157,7 @@ def _stones(d: float, n: int, hs: float, rng: np.random.Generator, ring: np.ndar
     on_y = k % period < size                       # bands of stones along y, holes between them
     offsets = rng.integers(0, size, size=-(-n // period))   # one x offset per band
     on_x = (k[:, None] - offsets[k // period][None, :]) % period < size   # [x, y]
-    h = np.where(on_x & on_y[None, :], 0.0, -STONE_DEPTH)
+    h = np.where(on_x & on_y[None, :], 0.0, -stone_depth)
     h[ring <= _px(STONES_PLATFORM / 2, hs)] = 0.0
     return h
 
@@ -302,8 +307,9 @@ class Terrain:
 
 def make_terrain(name: str, num_rows: int = 10, num_cols: int = 20, tile_size: float = 8.0,
                  border: float = 25.0, horizontal_scale: float = 0.1, seed: int = 0,
-                 difficulties=None) -> Terrain:
-    """Build terrain `name` (one of TERRAINS); see the module docstring."""
+                 difficulties=None, stone_depth: float = STONE_DEPTH) -> Terrain:
+    """Build terrain `name` (one of TERRAINS); see the module docstring (`stone_depth`: the holes
+    between stepping stones, m)."""
     if name not in TERRAINS:
         raise ValueError(f"unknown terrain {name!r}; valid names: {', '.join(TERRAINS)}")
     for key, val in (("num_rows", num_rows), ("num_cols", num_cols), ("seed", seed)):
@@ -312,6 +318,8 @@ def make_terrain(name: str, num_rows: int = 10, num_cols: int = 20, tile_size: f
     hs = float(horizontal_scale)
     if not (hs > 0 and tile_size > 0 and border >= 0):
         raise ValueError("need horizontal_scale > 0, tile_size > 0, border >= 0")
+    if not stone_depth > 0:
+        raise ValueError(f"stone_depth must be > 0, got {stone_depth!r}")
     n, nb = int(round(tile_size / hs)), int(round(border / hs))
     if abs(n * hs - tile_size) > 1e-6 or n % 2 or abs(nb * hs - border) > 1e-6:
         raise ValueError("tile_size must be an even and border a whole number of "
@@ -328,7 +336,7 @@ def make_terrain(name: str, num_rows: int = 10, num_cols: int = 20, tile_size: f
     for r in range(num_rows):
         for c in range(num_cols):
             rng = np.random.default_rng([int(seed), r, c])
-            tile = _tile(name, float(difficulties[r]), n, hs, rng)
+            tile = _tile(name, float(difficulties[r]), n, hs, rng, float(stone_depth))
             heights[nb + r * n: nb + (r + 1) * n, nb + c * n: nb + (c + 1) * n] = tile
             origins[r, c, :2] = (r + 0.5) * tile_size, (c + 0.5) * tile_size
     heights = heights.astype(np.float32) + np.float32(0)      # + 0 turns -0.0 into 0.0

@@ -104,19 +104,21 @@ def test_a_legacy_config_loads_with_todays_defaults_for_missing_fields(tmp_path)
 
 
 def test_a_config_written_before_the_grid_field_runs_on_the_old_grid():
-    """A config.json without env.border was written when the grid was 10 x 4 tiles inside 5 m (config.PRE_GRID):
-    it loads that grid, so a committed run re-runs on the ground it was trained on; a recorded num_cols is kept."""
+    """A config.json without env.border was written when the grid was 10 x 4 tiles inside 5 m and the stepping
+    stones' holes 1 m deep (config.PRE_GRID): it loads that ground, so a committed run re-runs on what it was
+    trained on; a recorded num_cols is kept."""
     from ecim_ref.terrain import make_terrain
     committed = json.loads((ROOT / "evidence/runs/ppo/stepping_stones/seed1/config.json").read_text())
     assert "border" not in committed["env"]
     env = S.load_config(ROOT / "evidence/runs/ppo/stepping_stones/seed1").env
-    assert (env.num_cols, env.border) == (4, 5.0)
+    assert (env.num_cols, env.border, env.stone_depth) == (4, 5.0, 1.0)
     t = make_terrain("stepping_stones", num_rows=env.num_rows, num_cols=env.num_cols, tile_size=env.tile_size,
-                     border=env.border)
-    assert t.heights.shape == (901, 421)  # 90 m x 42 m, as that run was trained on
+                     border=env.border, stone_depth=env.stone_depth)
+    assert t.heights.shape == (901, 421) and t.heights.min() == -1.0  # 90 m x 42 m, holes 1 m deep, as it was
     d = json.loads(json.dumps(C.to_dict(C.TrainConfig())))
     assert S.from_dict(d).env == C.EnvConfig() and (C.EnvConfig().num_cols, C.EnvConfig().border) == (20, 25.0)
-    del d["env"]["border"], d["env"]["num_cols"]
+    for k in C.PRE_GRID:
+        del d["env"][k]
     assert {k: getattr(S.from_dict(d).env, k) for k in C.PRE_GRID} == C.PRE_GRID
     d["env"]["num_cols"] = 7
     assert (S.from_dict(d).env.num_cols, S.from_dict(d).env.border) == (7, 5.0)
@@ -161,6 +163,7 @@ INVALID = [  # (overrides on TrainConfig(), the field the message must name)
     (["env.terminate_tilt_rad=-1"], "env.terminate_tilt_rad"), (["env.base_contact_force=0"], "env.base_contact_force"),
     (["env.max_init_terrain_level=-1"], "env.max_init_terrain_level"), (["env.num_rows=0"], "env.num_rows"),
     (["env.num_cols=0"], "env.num_cols"), (["env.tile_size=0"], "env.tile_size"), (["env.border=-1"], "env.border"),
+    (["env.stone_depth=0"], "env.stone_depth"),
     (["env.ground_friction=0"], "env.ground_friction"), (["env.foot_friction=0"], "env.foot_friction"),
     (["env.friction_range=1.2,0.5"], "env.friction_range"), (["env.friction_range=-0.1,0.5"], "env.friction_range"),
     (["env.actuator_kp=-1"], "env.actuator_kp"), (["env.actuator_kd=-1"], "env.actuator_kd"),

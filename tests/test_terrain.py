@@ -149,7 +149,7 @@ def test_stepping_stones_geometry():
     for r in range(2):
         size, gap = expected[r]
         b = tile_block(t, r, 0).astype(np.float64)
-        assert set(np.unique(b)) == {0.0, -1.0}
+        assert set(np.unique(b)) == {0.0, -10.0}                     # holes 10 m deep, as legged_gym's
         off = np.flatnonzero(np.abs(np.arange(n) - n // 2) > half)   # lines off the platform
         x_stones, x_holes, y_stones, y_holes, phases = [], [], [], [], set()
         for j in off:                                                # along x, one line per y
@@ -293,7 +293,7 @@ def test_height_at_torch_is_the_same_surface_as_height_at(name):
     ref = t.height_at(x, y)
     got64 = t.height_at_torch(torch.tensor(x), torch.tensor(y)).numpy()
     got32 = t.height_at_torch(torch.tensor(x, dtype=torch.float32), torch.tensor(y, dtype=torch.float32)).numpy()
-    assert np.abs(got64 - ref).max() < 1e-12
+    assert np.abs(got64 - ref).max() < 1e-12 * max(1.0, np.abs(ref).max())  # holes 10 m deep
     assert np.abs(got32 - ref).max() < 1e-4 * max(1.0, np.abs(ref).max())
 
 
@@ -337,3 +337,29 @@ def test_no_robot_in_training_conditions_can_leave_the_height_field_within_an_ep
     room = np.minimum.reduce([o[:, 0] - x0, x1 - o[:, 0], o[:, 1] - y0, y1 - o[:, 1]])
     assert reach < room.min(), (f"{name}: a robot can move {reach:.2f} m in one episode, the border leaves "
                                 f"{room.min():.2f} m from the nearest origin")
+
+
+def test_the_height_scan_reads_every_hole_it_crosses_at_the_clips_full_depth():
+    """Holes between stepping stones are one sample wide, a V 0.2 m wide at the top on MuJoCo's surface. 10 m deep
+    (legged_gym's), every line of the height scan (17 points 0.1 m apart) that crosses one has a point whose
+    observation clip(z - 0.5 - h, -1, 1) is at the clip, for any position and heading over the stones: the hole
+    reads as deep as legged_gym's lookup of the lowest neighbouring sample makes it. (1 m deep, the nearest
+    point reads only half the depth: the clip is not reached.)"""
+    from ecim_ref import task
+    t = make_terrain("stepping_stones", num_rows=10, num_cols=2, border=1.0, seed=4)
+    depth = -float(t.heights.min())
+    g = np.random.default_rng(0)
+    n = 3000
+    x, y, yaw = g.uniform(8.0, 80.0, n), g.uniform(0.0, 16.0, n), g.uniform(-np.pi, np.pi, n)  # rows 1-9
+    c, s = np.cos(yaw)[:, None, None], np.sin(yaw)[:, None, None]
+    sx, sy = np.asarray(task.SCAN_X), np.asarray(task.SCAN_Y)
+    fine = np.linspace(sx[0], sx[-1], 321)
+
+    def world(bx):  # body (x [k], y [11]) -> world [n, 11, k]
+        bx, by = bx[None, None, :], sy[None, :, None]
+        return x[:, None, None] + c * bx - s * by, y[:, None, None] + s * bx + c * by
+    crosses = t.height_at(*world(fine)).min(-1) < -0.5 * depth     # the line's ground dips into a hole
+    base_z = 0.55                                                  # standing on the stones (tops at 0)
+    obs = np.clip(base_z - task.HEIGHT_OFFSET - t.height_at(*world(sx)), -1.0, 1.0).max(-1)
+    assert crosses.sum() > 10000
+    assert np.all(obs[crosses] == 1.0), f"{(obs[crosses] < 1).sum()} of {crosses.sum()} lines read a hole shallower"

@@ -33,8 +33,9 @@ What the paper leaves open and what we chose
   checks above over all of them; the same variant, terrain and seed in two
   directories is an error naming both, never a silent choice.
 * The ground of a run is read from its config.json (`grid_text`: the rows,
-  columns, tile size and border of its height field; a file without the
-  border field ran on the 5 m one, config.PRE_GRID); runs of one terrain on
+  columns, tile size and border of its height field, the stepping stones'
+  holes; a file without the border field ran on the ground before
+  legged_gym's grid, config.PRE_GRID); runs of one terrain on
   different grids are an error, so no cell pools them. Flat ground is a
   plane whatever the grid.
 
@@ -88,7 +89,8 @@ class Run:
 def grid_text(terrain: str, env) -> str:
     """The ground of a run on `terrain` with config.json's `env` (legacy values filled in, today's defaults for
     what it lacks, as settings.from_dict reads it): "a plane" on flat ground, else its height field's grid,
-    e.g. "10 x 20 tiles of 8 m inside a 25 m border (130 m x 210 m)"."""
+    e.g. "10 x 20 tiles of 8 m inside a 25 m border (130 m x 210 m)", and on stepping stones the depth of the
+    holes."""
     if terrain == "flat":
         return "a plane"
     if env is None:
@@ -97,8 +99,9 @@ def grid_text(terrain: str, env) -> str:
         raise TypeError(f"env must be a mapping, got {env!r}")
     env = {**dataclasses.asdict(EnvConfig()), **with_legacy_values({"env": env})["env"]}
     rows, cols, tile, border = int(env["num_rows"]), int(env["num_cols"]), float(env["tile_size"]), float(env["border"])
+    holes = f", holes {float(env['stone_depth']):g} m deep" if terrain == "stepping_stones" else ""
     return (f"{rows} x {cols} tiles of {tile:g} m inside a {border:g} m border "
-            f"({rows * tile + 2 * border:g} m x {cols * tile + 2 * border:g} m)")
+            f"({rows * tile + 2 * border:g} m x {cols * tile + 2 * border:g} m){holes}")
 
 
 def _read_csv(path: Path) -> tuple[dict, list]:
