@@ -108,7 +108,8 @@ class AnymalEnv:
         self.cfg = cfg = cfg or EnvConfig()
         self.num_envs, self.device = int(num_envs), torch.device(device)
         self.terrain = terrain_mod.make_terrain(terrain, num_rows=cfg.num_rows, num_cols=cfg.num_cols,
-                                                tile_size=cfg.tile_size, seed=seed)
+                                                tile_size=cfg.tile_size, border=cfg.border, seed=seed,
+                                                stone_depth=cfg.stone_depth)
         engine = resolve_engine(engine, device)  # "auto": warp on a CUDA device, else batch
         fused = engine == "batch" and cfg.actuator == "lagged_pd" and not record_substeps
         self.model = load_model(self.terrain, cfg, fused_actuator.nuserdata(NUM_ACTIONS) if fused else 0)

@@ -17,8 +17,9 @@ What the paper leaves open and what we chose
     * World frame: tile (r, c) covers x in [r L, (r+1) L], y in [c L, (c+1) L]
       and ``heights[i, j]`` is the height at x = -border + i h, y = -border + j h
       (h = horizontal_scale). The grid has rows*L/h + 2*border/h + 1 samples
-      along x, so it spans exactly [-border, rows L + border] (defaults: 901 x
-      421 samples, 90 m x 42 m, from (-5, -5) to (85, 37)).
+      along x, so it spans exactly [-border, rows L + border] (defaults, legged_gym's
+      grid of 10 x 20 tiles inside 25 m: 1301 x 2101 samples, 130 m x 210 m, from
+      (-25, -25) to (105, 185); before it, 10 x 4 tiles inside 5 m, 90 m x 42 m).
     * Every tile has a flat square spawn platform at its centre (3 m side; 4 m
       for stepping stones, as in Rudin et al.) and every tile edge is at height
       0, so tiles join their neighbours and the border without a jump.
@@ -39,7 +40,10 @@ What the paper leaves open and what we chose
       d = 0 and 0.1 m otherwise (Rudin et al.'s code; "0.05 + 0.05 d" would be
       a smooth variant), laid as their code lays them: bands of stones along y,
       each band shifted along x by its own random offset. Stone tops at 0,
-      holes 1 m deep (Rudin et al.: 10 m).
+      holes `stone_depth` deep: 10 m by default, as Rudin et al.'s (1 m in the
+      runs trained before legged_gym's grid; with 10 m the height scan's
+      points inside a hole's V read the clip's full depth but for its outer
+      tenth, as their lookup of the lowest neighbouring sample does).
     * Lengths are snapped to whole samples (nearest, halves up, at least one):
       with h = 0.1 a tread is 0.3 m. The stones' size and gap are truncated
       instead, as Rudin et al.'s code does (int(length / h)): with h = 0.1 the
@@ -78,7 +82,7 @@ ROUGH_AMPLITUDE = 0.05    # m, noise in [-A, A]
 ROUGH_STEP = 0.005        # m, noise quantum
 ROUGH_CELL = 0.2          # m, spacing of the noise lattice
 TREAD = 0.31              # m
-STONE_DEPTH = 1.0         # m below the stones
+STONE_DEPTH = 10.0        # m below the stones (Rudin et al.'s), make_terrain's default
 BASE = 1.0                # m, thickness of the hfield's solid base below its lowest point
 
 
@@ -133,7 +137,8 @@ def _noise(n: int, hs: float, rng: np.random.Generator) -> np.ndarray:
     return np.clip(interp @ coarse @ interp.T, -ROUGH_AMPLITUDE, ROUGH_AMPLITUDE)
 
 
-def _tile(name: str, d: float, n: int, hs: float, rng: np.random.Generator) -> np.ndarray:
+def _tile(name: str, d: float, n: int, hs: float, rng: np.random.Generator,
+          stone_depth: float = STONE_DEPTH) -> np.ndarray:
     """Heights [n, n] of one tile; sample (0, 0) is its corner, (n/2, n/2) its centre."""
     c = n // 2
     k = np.arange(n)
@@ -153,10 +158,11 @@ def _tile(name: str, d: float, n: int, hs: float, rng: np.random.Generator) -> n
         step = np.clip(-(-(ring - half) // tread), 0, steps)   # ceil: 0 on the platform
         sign = -1.0 if name == "stairs_up" else 1.0
         return sign * riser(d) * (steps - step)
-    return _stones(d, n, hs, rng, ring)
+    return _stones(d, n, hs, rng, ring, stone_depth)
 
 
-def _stones(d: float, n: int, hs: float, rng: np.random.Generator, ring: np.ndarray) -> np.ndarray:
+def _stones(d: float, n: int, hs: float, rng: np.random.Generator, ring: np.ndarray,
+            stone_depth: float = STONE_DEPTH) -> np.ndarray:
     """Heights [n, n] of a stepping-stones tile: bands of stones along y, each band shifted along x by
     its own random offset in [0, size) samples (Rudin et al.'s layout), stone size and gap truncated to
     whole samples as their code does (so a gap under one sample vanishes: with h = 0.1 the d = 0 row is
@@ -167,7 +173,7 @@ def _stones(d: float, n: int, hs: float, rng: np.random.Generator, ring: np.ndar
     on_y = k % period < size                       # bands of stones along y, holes between them
     offsets = rng.integers(0, size, size=-(-n // period))   # one x offset per band
     on_x = (k[:, None] - offsets[k // period][None, :]) % period < size   # [x, y]
-    h = np.where(on_x & on_y[None, :], 0.0, -STONE_DEPTH)
+    h = np.where(on_x & on_y[None, :], 0.0, -stone_depth)
     h[ring <= _px(STONES_PLATFORM / 2, hs)] = 0.0
     return h
 
@@ -218,16 +224,20 @@ class Terrain:
         lo, hi = float(self.heights.min()), float(self.heights.max())
         return lo if lo == hi else None
 
-    @functools.cached_property
-    def _triangle_planes(self) -> np.ndarray:
+    def _triangle_planes(self, dtype=np.float64) -> np.ndarray:
         """[2 * cells, 3]: for triangle t of cell (i, j), row 2 (i (ny - 1) + j) + t holds
         (h00, A, B) with h = h00 + A max(u, v) + B min(u, v) on it: t = 0 is the
-        triangle (00, 10, 11) where u >= v, t = 1 the triangle (00, 01, 11)."""
+        triangle (00, 10, 11) where u >= v, t = 1 the triangle (00, 01, 11). Computed
+        in float64 and stored as `dtype`, a band of rows at a time, and not kept (in
+        float64 the table of the default grid is 131 MB)."""
         h = self.heights.astype(np.float64)
-        h00, h10, h01, h11 = h[:-1, :-1], h[1:, :-1], h[:-1, 1:], h[1:, 1:]
-        lower = np.stack([h00, h10 - h00, h11 - h10], axis=-1)  # u >= v: h00 + (h10-h00) u + (h11-h10) v
-        upper = np.stack([h00, h01 - h00, h11 - h01], axis=-1)  # v > u:  h00 + (h01-h00) v + (h11-h01) u
-        return np.stack([lower, upper], axis=-2).reshape(-1, 3)
+        out = np.empty((h.shape[0] - 1, h.shape[1] - 1, 2, 3), dtype)
+        for a in range(0, h.shape[0] - 1, 128):
+            b = min(a + 128, h.shape[0] - 1)
+            h00, h10, h01, h11 = h[a:b, :-1], h[a + 1:b + 1, :-1], h[a:b, 1:], h[a + 1:b + 1, 1:]
+            out[a:b, :, 0] = np.stack([h00, h10 - h00, h11 - h10], axis=-1)  # u >= v: h00 + (h10-h00) u + (h11-h10) v
+            out[a:b, :, 1] = np.stack([h00, h01 - h00, h11 - h01], axis=-1)  # v > u:  h00 + (h01-h00) v + (h11-h01) u
+        return out.reshape(-1, 3)
 
     @functools.cached_property
     def _torch_planes(self) -> dict:
@@ -246,7 +256,8 @@ class Terrain:
                               "broadcast)", x=x, y=y)
         key = (x.device, x.dtype)
         if key not in self._torch_planes:
-            self._torch_planes[key] = torch.as_tensor(self._triangle_planes, dtype=x.dtype, device=x.device)
+            table = self._triangle_planes(np.float32 if x.dtype == torch.float32 else np.float64)
+            self._torch_planes[key] = torch.as_tensor(table, dtype=x.dtype, device=x.device)
         planes = self._torch_planes[key]
         nx, ny = self.heights.shape
         inv = 1.0 / self.horizontal_scale
@@ -318,10 +329,11 @@ class Terrain:
             model.geom_rbound[g] = np.linalg.norm(size[:3])
 
 
-def make_terrain(name: str, num_rows: int = 10, num_cols: int = 4, tile_size: float = 8.0,
-                 border: float = 5.0, horizontal_scale: float = 0.1, seed: int = 0,
-                 difficulties=None) -> Terrain:
-    """Build terrain `name` (one of TERRAINS); see the module docstring."""
+def make_terrain(name: str, num_rows: int = 10, num_cols: int = 20, tile_size: float = 8.0,
+                 border: float = 25.0, horizontal_scale: float = 0.1, seed: int = 0,
+                 difficulties=None, stone_depth: float = STONE_DEPTH) -> Terrain:
+    """Build terrain `name` (one of TERRAINS); see the module docstring (`stone_depth`: the holes
+    between stepping stones, m)."""
     if name not in TERRAINS:
         raise ValueError(f"unknown terrain {name!r}; valid names: {', '.join(TERRAINS)}")
     for key, val in (("num_rows", num_rows), ("num_cols", num_cols), ("seed", seed)):
@@ -330,6 +342,8 @@ def make_terrain(name: str, num_rows: int = 10, num_cols: int = 4, tile_size: fl
     hs = float(horizontal_scale)
     if not (hs > 0 and tile_size > 0 and border >= 0):
         raise ValueError("need horizontal_scale > 0, tile_size > 0, border >= 0")
+    if not stone_depth > 0:
+        raise ValueError(f"stone_depth must be > 0, got {stone_depth!r}")
     n, nb = int(round(tile_size / hs)), int(round(border / hs))
     if abs(n * hs - tile_size) > 1e-6 or n % 2 or abs(nb * hs - border) > 1e-6:
         raise ValueError("tile_size must be an even and border a whole number of "
@@ -347,7 +361,7 @@ def make_terrain(name: str, num_rows: int = 10, num_cols: int = 4, tile_size: fl
     for r in range(num_rows):
         for c in range(num_cols):
             rng = np.random.default_rng([int(seed), r, c])
-            tile = _tile(name, float(difficulties[r]), n, hs, rng)
+            tile = _tile(name, float(difficulties[r]), n, hs, rng, float(stone_depth))
             heights[nb + r * n: nb + (r + 1) * n, nb + c * n: nb + (c + 1) * n] = tile
             origins[r, c, :2] = (r + 0.5) * tile_size, (c + 0.5) * tile_size
     heights = heights.astype(np.float32) + np.float32(0)      # + 0 turns -0.0 into 0.0

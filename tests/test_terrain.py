@@ -67,15 +67,15 @@ def probe_points(t, rng, n_uniform=200, n_edge=100):
 @pytest.mark.mujoco
 def test_defaults_shape_and_frame():
     t = make_terrain("flat")
-    assert t.heights.shape == (901, 421) and t.heights.dtype == np.float32
-    assert not t.heights.any() and t.corner == (-5.0, -5.0)
+    assert t.heights.shape == (1301, 2101) and t.heights.dtype == np.float32   # legged_gym's grid
+    assert not t.heights.any() and t.corner == (-25.0, -25.0)
     assert np.allclose(t.difficulties, np.arange(10) / 10)
-    r, c = np.meshgrid(np.arange(10), np.arange(4), indexing="ij")
+    r, c = np.meshgrid(np.arange(10), np.arange(20), indexing="ij")
     assert np.allclose(t.origins[..., 0], (r + 0.5) * 8) and np.allclose(t.origins[..., 1], (c + 0.5) * 8)
     assert not t.origins[..., 2].any()
     m, _ = compiled(t)
-    assert (m.hfield_nrow[0], m.hfield_ncol[0]) == (421, 901)
-    assert np.allclose(m.hfield_size[0, :2], [45.0, 21.0]) and np.allclose(m.geom_pos[0, :2], [40, 16])
+    assert (m.hfield_nrow[0], m.hfield_ncol[0]) == (2101, 1301)
+    assert np.allclose(m.hfield_size[0, :2], [65.0, 105.0]) and np.allclose(m.geom_pos[0, :2], [40, 80])
     assert np.allclose(m.geom_friction[0, 0], 1.0)
     assert (m.geom_contype[0], m.geom_conaffinity[0]) == (1, 2)       # robot geoms are 2 / 1
 
@@ -149,7 +149,7 @@ def test_stepping_stones_geometry():
     for r in range(2):
         size, gap = expected[r]
         b = tile_block(t, r, 0).astype(np.float64)
-        assert set(np.unique(b)) == {0.0, -1.0}
+        assert set(np.unique(b)) == {0.0, -10.0}                     # holes 10 m deep, as legged_gym's
         off = np.flatnonzero(np.abs(np.arange(n) - n // 2) > half)   # lines off the platform
         x_stones, x_holes, y_stones, y_holes, phases = [], [], [], [], set()
         for j in off:                                                # along x, one line per y
@@ -293,7 +293,7 @@ def test_height_at_torch_is_the_same_surface_as_height_at(name):
     ref = t.height_at(x, y)
     got64 = t.height_at_torch(torch.tensor(x), torch.tensor(y)).numpy()
     got32 = t.height_at_torch(torch.tensor(x, dtype=torch.float32), torch.tensor(y, dtype=torch.float32)).numpy()
-    assert np.abs(got64 - ref).max() < 1e-12
+    assert np.abs(got64 - ref).max() < 1e-12 * max(1.0, np.abs(ref).max())  # holes 10 m deep
     assert np.abs(got32 - ref).max() < 1e-4 * max(1.0, np.abs(ref).max())
 
 
@@ -309,3 +309,57 @@ def test_a_foot_on_a_flat_height_field_touches_as_on_the_plane():
     c = pf.sphere_contacts()
     assert c["plane"][0] == 1 and c["height field"][0] == 1
     assert c["height field"][1] == pytest.approx(c["plane"][1], rel=1e-6)
+
+
+@pytest.mark.mujoco
+@pytest.mark.parametrize("name", [t for t in TERRAINS if t != "flat"])
+def test_no_robot_in_training_conditions_can_leave_the_height_field_within_an_episode(name):
+    """The border covers one episode: a robot that spawns at any tile's origin (the curriculum reaches every
+    row, the robots are spread over every column) and moves for a whole episode at the fastest speed of the
+    training conditions (the largest command |(vx, vy)|, which the heading command can point anywhere, or a
+    push's, whichever is larger; plus the reset's xy offset when it is randomised) stays on the height field.
+    Off it a robot meets no ground and learns from falls that nothing ends (scripts/edge_study.py)."""
+    import math
+    from ecim_ref.config import EnvConfig
+    from ecim_ref.env import AnymalEnv
+    cfg = EnvConfig()  # training conditions: the defaults
+    env = AnymalEnv(name, 1, cfg=cfg)
+    (vx_lo, vx_hi), (vy_lo, vy_hi) = cfg.command_ranges[:2]
+    speed = math.hypot(max(abs(vx_lo), abs(vx_hi)), max(abs(vy_lo), abs(vy_hi)))
+    if cfg.push_robots:
+        speed = max(speed, math.sqrt(2) * cfg.max_push_vel_xy)
+    reach = speed * env.max_episode_length * env.dt + (math.sqrt(2) if cfg.randomize_reset else 0.0)
+    t = env.terrain
+    (x0, y0), h = t.corner, t.horizontal_scale
+    x1, y1 = x0 + (t.heights.shape[0] - 1) * h, y0 + (t.heights.shape[1] - 1) * h
+    o = env._origins_table.numpy()[..., :2].reshape(-1, 2)  # every tile a robot can spawn on
+    assert len(o) == cfg.num_rows * cfg.num_cols
+    room = np.minimum.reduce([o[:, 0] - x0, x1 - o[:, 0], o[:, 1] - y0, y1 - o[:, 1]])
+    assert reach < room.min(), (f"{name}: a robot can move {reach:.2f} m in one episode, the border leaves "
+                                f"{room.min():.2f} m from the nearest origin")
+
+
+def test_the_height_scan_reads_every_hole_it_crosses_at_the_clips_full_depth():
+    """Holes between stepping stones are one sample wide, a V 0.2 m wide at the top on MuJoCo's surface. 10 m deep
+    (legged_gym's), every line of the height scan (17 points 0.1 m apart) that crosses one has a point whose
+    observation clip(z - 0.5 - h, -1, 1) is at the clip, for any position and heading over the stones: the hole
+    reads as deep as legged_gym's lookup of the lowest neighbouring sample makes it. (1 m deep, the nearest
+    point reads only half the depth: the clip is not reached.)"""
+    from ecim_ref import task
+    t = make_terrain("stepping_stones", num_rows=10, num_cols=2, border=1.0, seed=4)
+    depth = -float(t.heights.min())
+    g = np.random.default_rng(0)
+    n = 3000
+    x, y, yaw = g.uniform(8.0, 80.0, n), g.uniform(0.0, 16.0, n), g.uniform(-np.pi, np.pi, n)  # rows 1-9
+    c, s = np.cos(yaw)[:, None, None], np.sin(yaw)[:, None, None]
+    sx, sy = np.asarray(task.SCAN_X), np.asarray(task.SCAN_Y)
+    fine = np.linspace(sx[0], sx[-1], 321)
+
+    def world(bx):  # body (x [k], y [11]) -> world [n, 11, k]
+        bx, by = bx[None, None, :], sy[None, :, None]
+        return x[:, None, None] + c * bx - s * by, y[:, None, None] + s * bx + c * by
+    crosses = t.height_at(*world(fine)).min(-1) < -0.5 * depth     # the line's ground dips into a hole
+    base_z = 0.55                                                  # standing on the stones (tops at 0)
+    obs = np.clip(base_z - task.HEIGHT_OFFSET - t.height_at(*world(sx)), -1.0, 1.0).max(-1)
+    assert crosses.sum() > 10000
+    assert np.all(obs[crosses] == 1.0), f"{(obs[crosses] < 1).sum()} of {crosses.sum()} lines read a hole shallower"

@@ -122,7 +122,7 @@ EVIDENCE = Plan(waves=(Wave({"flat": C.VARIANTS}),
                        Wave({t: PAIR for t in C.TERRAIN_GROUPS["medium"]}),
                        Wave({"stairs_up": ABLATIONS}, optional=True)),
                 seeds=3, overrides=("ppo.actor_hidden=128,64,32", "ppo.critic_hidden=128,64,32",
-                                    *C.FIRST_SEARCH),
+                                    *C.FIRST_SEARCH, *C.OLD_GRID),
                 terrain_overrides={"flat": ("iterations=500", *C.LEGGED_GYM_FLAT)},
                 keep_policy_at={}, hours=(52, 14))
 """The evidence set, trained by `--standard` and served from evidence/ by `--quick`, in four waves:
@@ -137,7 +137,9 @@ failed that rule on both (slope: ECIM's final reward 2.9 % below its 1000-iterat
 PPO's 2.4 %), so they train 1000 iterations and keep no policy at 500. Its hours are those of the
 committed runs' timing.csv on a 2-core AMD EPYC (AVX512 type; `python scripts/cost_table.py evidence`,
 2026-12-24): 53.5 h for the 46 finished runs, the 45 required and one optional, and 12.1 h estimated
-for the 8 optional runs left."""
+for the 8 optional runs left. Every run of it is on the grid it was trained on, 10 x 4 tiles inside a
+5 m border (config.OLD_GRID; today's default is legged_gym's 10 x 20 inside 25 m), so that its runs stay
+comparable among themselves."""
 EVIDENCE_DIR = Path(__file__).resolve().parents[2] / "evidence"
 """The committed evidence: EVIDENCE_DIR/runs/<variant>/<terrain>/seed<k>/."""
 ALL = Plan(waves=per_terrain({t: C.VARIANTS for t in PAPER_TERRAINS}), seeds=1,
@@ -146,14 +148,17 @@ ALL = Plan(waves=per_terrain({t: C.VARIANTS for t in PAPER_TERRAINS}), seeds=1,
 PAPER = Plan(waves=(Wave({"flat": PAIR}),
                     *(Wave({t: PAIR}, optional=True) for t in PAPER_TERRAINS if t != "flat")),
              seeds=3, overrides=("ppo.actor_hidden=128,64,32", "ppo.critic_hidden=128,64,32"),
-             terrain_overrides={"flat": C.LEGGED_GYM_FLAT}, keep_policy_at={"flat": (500, 1000)}, hours=(21, 0))
+             terrain_overrides={"flat": (*C.LEGGED_GYM_FLAT, *C.OLD_GRID)}, keep_policy_at={"flat": (500, 1000)},
+             hours=(21, 0))
 """The paper's own budget (Sec. 4.1: 2048 robots x 24 steps x 2000 iterations, evaluated every 50), PPO and
 ECIM with seeds 1-3, flat ground first: the evidence set's flat configuration (legged_gym's flat-ground
 settings, the 128-64-32 networks) at the paper's samples. Every run also keeps its slim policy at
 iterations 500 and 1000, so the same runs are measured at 25 % and 50 % of the budget. ECIM takes
 config.ECIMConfig's defaults: the weights the second search (docs/tuning_protocol.md) chooses, so its runs
 wait for them (`--variants ppo` trains PPO's meanwhile). The other five terrains follow on the grid new
-runs use (optional waves, no estimate yet). Hours: PPO seed 1's first 50 iterations (5.39 s each, 2-core AMD
+runs use (optional waves, no estimate yet). Flat ground is a plane, so the grid's fields change nothing
+there: its runs keep the evidence set's values (config.OLD_GRID), so that both budgets' flat runs differ in
+their budget alone. Hours: PPO seed 1's first 50 iterations (5.39 s each, 2-core AMD
 EPYC, 2026-12-25) x 2000, and ECIM's at the standard budget's 1.32 x PPO's, for three pairs
 (evidence/README.md, "The paper budget's estimate")."""
 PLANS = {
