@@ -111,7 +111,7 @@ def test_height_scan_equals_the_terrain_surface_under_the_turned_grid(terrain):
     c, s = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
     h = env.terrain.height_at(xy[:, :1] + c * gx - s * gy, xy[:, 1:] + s * gx + c * gy)
     expected = np.clip(z[:, None] - 0.5 - h, -1, 1)
-    assert np.abs(scan - expected).max() < 1e-5  # float32 scan
+    assert np.abs(scan - expected).max() < 5e-5  # float32 scan: world coordinates up to ~100 m, ulp 7.6e-6
     if terrain != "flat":
         assert np.ptp(expected) > 0.05  # the test sees relief
 
