@@ -8,8 +8,8 @@ run. This script checks it the hard way, on two short runs of ECIM on rough grou
 
 * A: the smoke budget, 6 iterations (a checkpoint every iteration, evaluations at 2, 4, 6), keeping
   its policy at 4 (a checkpoint iteration);
-* B: the tiny budget at 16 robots, 13 iterations (checkpoints at 6, 12, 13, evaluations at the same,
-  so a kill loses up to 5 iterations), keeping its policy at 3 (between checkpoints).
+* B: the tiny budget at 8 robots, 8 iterations (checkpoints at 6 and 8, evaluations at the same, so a
+  kill loses up to 5 iterations), keeping its policy at 3 (between checkpoints).
 
 Each is first trained uninterrupted (the reference). Then each trial trains it anew in a fresh folder
 and kills it (SIGKILL) at one moment, cycling through: inside a file's atomic write (the process
@@ -17,14 +17,16 @@ stops itself in os.replace, the temp file written and the file not yet replaced,
 checkpoint.pt, metrics.csv after the new checkpoint, eval.csv, config.json at the start, policy.pt,
 the kept policy), at the start of a checkpoint write (killed at once: it lands in or just after the
 write), during an evaluation (at a random point of its length in the reference run), during an
-iteration (between two metrics rows) and at a random time of the whole run. Every third trial kills
-the first resume again, at a random time. The last resume is the plain command line (`python -m
+iteration (between two metrics rows) and at a random time of the whole run. Every second trial kills
+the first resume again, at a random time. A kill counts only if it stopped the run (not a process
+that had finished it and was exiting). The last resume is the plain command line (`python -m
 ecim_ref train ... --resume`), which must exit 0; the folder must then hold the reference's files,
 metrics.csv and eval.csv byte for byte, the checkpoint and the slim policies tensor for tensor (the
 wall-clock timing aside), config.json but for its `resumed` record, and no lock or temp file.
 
 `--reproduce-kills N` then does the same to `bash reproduce.sh --smoke` (4 runs and the report):
-killed at N random times, resumed by the same command, its runs and report.md compared with an
+killed N times while one of its runs, chosen at random, trains (a random delay after its lock appears)
+or while it writes the report, and resumed by the same command, its runs and report.md compared with an
 uninterrupted reproduce's. The instrumented child (`--child`) is this script: it only adds the
 markers and the self-stop around the real code. Prints one line per kill and the count; exit status
 1 if any resume differs.
@@ -46,11 +48,12 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+from ecim_ref.run_folder import is_finished  # noqa: E402  (light: no torch)
 
 COMMON = ["train", "--variant", "ecim", "--terrain", "rough", "--nthread", "1", "--torch-threads", "1",
           "--no-progress"]
 SETUPS = {"A": ["--budget", "smoke", "--iterations", "6", "--keep-policy-at", "4"],
-          "B": ["--budget", "tiny", "--num-envs", "16", "--iterations", "13", "--keep-policy-at", "3"]}
+          "B": ["--budget", "tiny", "--num-envs", "8", "--iterations", "8", "--keep-policy-at", "3"]}
 KINDS = ("stop:checkpoint.pt", "stop:metrics.csv", "begin:checkpoint.pt", "eval", "iter", "stop:eval.csv",
          "stop:config.json", "time", "stop:policy.pt", "stop:kept", "eval", "iter")
 """The moments of the first kill of a trial, in turn."""
@@ -130,7 +133,7 @@ def spawn(argv: list[str], stop: str = "") -> tuple[subprocess.Popen, int]:
     return p, r
 
 
-def events(p: subprocess.Popen, r: int, timeout: float = 600.0):
+def events(p: subprocess.Popen, r: int, timeout: float = 3600.0):
     """Yield (t, text) of the child's markers until it exits."""
     buf, end = b"", time.time() + timeout
     while time.time() < end:
@@ -287,7 +290,7 @@ def state(d: Path) -> str:
 
 def train_cli(argv: list[str]) -> subprocess.CompletedProcess:
     return subprocess.run(["nice", "-n", "19", sys.executable, "-m", "ecim_ref", *argv], cwd=ROOT,
-                          capture_output=True, text=True, env=dict(os.environ, PYTHONPATH=str(ROOT)), timeout=900)
+                          capture_output=True, text=True, env=dict(os.environ, PYTHONPATH=str(ROOT)), timeout=3600)
 
 
 def trial(i: int, rng: random.Random, work: Path, refs: dict, tls: dict) -> tuple[int, bool, str]:
@@ -298,15 +301,20 @@ def trial(i: int, rng: random.Random, work: Path, refs: dict, tls: dict) -> tupl
     tl = tls[setup]
     stop, wait, at = trigger(kind, tl, rng)
     lines, kills = [], 0
+    total = sum(1 for _, e in tl if e.startswith("iter "))
+
+    def landed(what: str) -> bool:  # a kill counts if it stopped the run: not one of a process done with it
+        return what.startswith("killed") and not (is_finished(out, total) and not (out / "writer.lock").exists())
+
     what = attempt(argv, stop, wait, at)
-    if what.startswith("killed"):
+    if landed(what):
         kills += 1
         lines.append(f"{kind}: {what}; left {state(out)}")
     else:
-        lines.append(f"{kind}: not killed ({what})")
-    if i % 3 == 0 and what.startswith("killed"):  # kill the resume too, at a random time
+        lines.append(f"{kind}: no kill during the run ({what}; left {state(out)})")
+    if i % 2 == 0 and landed(what):  # kill the resume too, at a random time of a whole run
         what = attempt([*argv, "--resume"], "", None, rng.uniform(0.0, tl[-1][0]))
-        if what.startswith("killed"):
+        if landed(what):
             kills += 1
             lines.append(f"resume {what}; left {state(out)}")
     r = train_cli([*argv, "--resume"])
@@ -340,34 +348,45 @@ def campaign(kills: int, seed: int, work: Path, jobs: int) -> tuple[int, int, in
     return n_kills, trials, bad
 
 
-def reproduce_campaign(kills: int, seed: int, work: Path) -> tuple[int, int]:
-    """(kills, differing) of `bash reproduce.sh --smoke` killed at random times and resumed."""
+def reproduce_campaign(kills: int, seed: int, work: Path) -> tuple[int, int, int]:
+    """(kills, trials, differing) of `bash reproduce.sh --smoke` killed and resumed by the same command. Each
+    kill waits for a moment of the plan that does not depend on the machine's speed: one of its runs being
+    trained (its writer.lock there; then a random delay of up to 3 s) or the report being written (its
+    tables/ folder made); a plan that ends first counts no kill and is tried again."""
+    from ecim_ref.evidence.plan import make_plan
     rng = random.Random(seed + 1)
     env = dict(os.environ, ECIM_PY=sys.executable, PYTHONPATH=str(ROOT))
     cmd = lambda out: ["nice", "-n", "19", "bash", str(ROOT / "reproduce.sh"), "--smoke", "--no-calibrate",  # noqa: E731
                        "--no-progress", "--out", str(out)]
     ref = work / "reproduce_reference"
     t0 = time.perf_counter()
-    r = subprocess.run(cmd(ref), env=env, capture_output=True, text=True, cwd=ROOT, timeout=1800)
-    total = time.perf_counter() - t0
+    r = subprocess.run(cmd(ref), env=env, capture_output=True, text=True, cwd=ROOT, timeout=7200)
     if r.returncode != 0:
         raise SystemExit(f"reproduce failed: {r.stderr[-500:]}")
-    print(f"reproduce reference: {total:.1f} s", flush=True)
-    n, bad = 0, 0
-    for i in range(kills):
+    print(f"reproduce reference: {time.perf_counter() - t0:.1f} s", flush=True)
+    n, bad, i = 0, 0, 0
+    while n < kills and i < 3 * kills:
+        i += 1
         out = work / f"reproduce{i}"
-        at = rng.uniform(0.1 * total, 0.9 * total)
+        runs = [q.out for q in make_plan("smoke", out=out)]
+        j = rng.randrange(len(runs) + 1)  # a run, or the report
+        mark = runs[j] / "writer.lock" if j < len(runs) else out / "report" / "tables"
+        delay = rng.uniform(0.0, 3.0) if j < len(runs) else 0.0
         p = subprocess.Popen(cmd(out), env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT,
                              start_new_session=True)
-        try:
-            p.wait(timeout=at)
-            what = f"exited {p.returncode} before {at:.1f} s"
-        except subprocess.TimeoutExpired:
+        while p.poll() is None and not mark.exists():
+            time.sleep(0.02)
+        if delay and p.poll() is None:
+            time.sleep(delay)
+        where = f"{runs[j].relative_to(out)} in training + {delay:.2f} s" if j < len(runs) else "writing the report"
+        if p.poll() is None:
             os.killpg(p.pid, signal.SIGKILL)  # reproduce.sh execs Python; the group holds nothing else
             p.wait()
             n += 1
-            what = f"killed at {at:.1f} s"
-        r = subprocess.run(cmd(out), env=env, capture_output=True, text=True, cwd=ROOT, timeout=1800)
+            what = f"killed {where}; left {sum(1 for q in runs if (q / 'policy.pt').is_file())} runs finished"
+        else:
+            what = f"exited {p.returncode} before {where}"
+        r = subprocess.run(cmd(out), env=env, capture_output=True, text=True, cwd=ROOT, timeout=7200)
         diffs = [] if r.returncode == 0 else [f"exit {r.returncode}: {r.stderr.strip()[-300:]}"]
         if not diffs:
             for run in sorted((ref / "runs").glob("*/*/*")):
@@ -375,10 +394,10 @@ def reproduce_campaign(kills: int, seed: int, work: Path) -> tuple[int, int]:
             if (ref / "report" / "report.md").read_bytes() != (out / "report" / "report.md").read_bytes():
                 diffs.append("report.md")
         bad += bool(diffs)
-        print(f"[reproduce {i + 1}] {what}; resumed: {'identical runs and report.md' if not diffs else diffs}",
+        print(f"[reproduce {i}] {what}; resumed: {'identical runs and report.md' if not diffs else diffs}",
               flush=True)
         shutil.rmtree(out, ignore_errors=True)
-    return n, bad
+    return n, i, bad
 
 
 def main(argv=None) -> int:
@@ -400,9 +419,9 @@ def main(argv=None) -> int:
         if a.kills > 0:
             print(f"train: {kills} kills in {trials} trials; {trials - bad} of {trials} resumes identical to the "
                   f"uninterrupted run", flush=True)
-        rkills, rbad = reproduce_campaign(a.reproduce_kills, a.seed, work) if a.reproduce_kills else (0, 0)
+        rkills, rtrials, rbad = reproduce_campaign(a.reproduce_kills, a.seed, work) if a.reproduce_kills else (0, 0, 0)
         if a.reproduce_kills:
-            print(f"reproduce.sh --smoke: {rkills} kills; {a.reproduce_kills - rbad} of {a.reproduce_kills} resumed "
+            print(f"reproduce.sh --smoke: {rkills} kills in {rtrials} trials; {rtrials - rbad} of {rtrials} resumed "
                   "plans identical", flush=True)
     finally:
         if a.workdir is None:
