@@ -35,7 +35,7 @@ class Train:
         add_cli_arguments(p, Train.SHORTHANDS)
         from .run_folder import RESUME_HELP
         p.add_argument("--out", required=True, type=Path,
-                       help="the run folder: new (absent or empty), or a run's with --resume; one writer at a time "
+                       help="the run folder: new (holding nothing of a run), or a run's with --resume; one writer at a time "
                             "(OUT/writer.lock holds its pid and host; one left by a killed process is taken over "
                             "with a warning)")
         p.add_argument("--resume", action="store_true", help=RESUME_HELP)

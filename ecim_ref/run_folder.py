@@ -48,12 +48,13 @@ def policy_at(iteration: int) -> str:
     return f"policy_it{iteration}.pt"
 
 
-RESUME_HELP = ("continue the run in OUT, which must be this configuration's (a field that changes results and "
-               "differs from OUT/config.json's or its checkpoint's is an error naming it): from OUT/checkpoint.pt; "
-               "a finished run without a checkpoint (policy.pt and every metrics row) is left as it is; an OUT "
-               "holding only the config.json a run wrote at its start (stopped before its first checkpoint) is "
-               "used: the run starts at iteration 0 and that file is kept as it is, never rewritten; OUT empty or "
-               "absent: a new run. Without --resume, an OUT holding anything of a run is refused")
+RESUME_HELP = ("continue the run in OUT, only as the same run: a field that changes results and differs from "
+               "OUT/config.json's (or its checkpoint's) is an error naming it, as is an unreadable config.json. From "
+               "OUT/checkpoint.pt; a finished run without one (policy.pt and every metrics row) is left as it is; "
+               "an OUT holding only the config.json a run wrote at its start (it stopped before its first "
+               "checkpoint) is used: the run starts at iteration 0 and that file is kept as it is, never "
+               "rewritten (one written by hand, or by another commit, is refused); OUT empty or absent: a new "
+               "run. Without --resume, an OUT holding anything of a run is refused")
 """`train --resume`'s help: the rules train.open_folder applies to a run folder."""
 
 
