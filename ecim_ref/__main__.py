@@ -109,6 +109,8 @@ class Bench:
         b.add_argument("--terrain", default="flat")
         b.add_argument("--num-envs", type=int, default=1024)
         b.add_argument("--nthread", type=int, default=TrainConfig().nthread)
+        b.add_argument("--torch-threads", type=positive_int, default=TrainConfig().torch_threads,
+                       help="train, learn: torch's threads (default 2)")
         b.add_argument("--steps", type=int, default=200, help="policy steps timed (env)")
         b.add_argument("--iterations", type=int, default=3, help="iterations timed (train, learn)")
         b.add_argument("--like", type=Path, default=None, metavar="RUN",
@@ -148,8 +150,8 @@ class Bench:
             print(f"  ratio env/raw: {r['ratio']:.3f}")
         elif args.what == "learn":
             rows = bench.profile_learn(args.variants.split(","), args.terrain, args.budget, args.iterations,
-                                       args.nthread, 2, args.num_envs, device=args.device, engine=engine,
-                                       overrides=args.set, like=args.like)
+                                       args.nthread, args.torch_threads, args.num_envs, device=args.device,
+                                       engine=engine, overrides=args.set, like=args.like)
             head = " | ".join(f"{r['variant']} wall | {r['variant']} cpu" for r in rows)
             print(f"seconds per iteration, median of {args.iterations} (wall clock; CPU of every thread), "
                   f"{rows[0]['num_envs']} x {rows[0]['num_steps']}, torch threads {rows[0]['torch_threads']}")
@@ -164,8 +166,8 @@ class Bench:
             if not plants or any(p not in ("current", "pre") for p in plants):
                 raise ValueError(f"--plants takes current, pre or both, got {args.plants!r}")
             rows = bench.bench_train(args.variants.split(","), args.terrain, args.budget, args.iterations,
-                                     args.nthread, 2, args.num_envs, device=args.device, engine=engine,
-                                     overrides=args.set, plants=plants, like=args.like)
+                                     args.nthread, args.torch_threads, args.num_envs, device=args.device,
+                                     engine=engine, overrides=args.set, plants=plants, like=args.like)
             print(f"| variant | plant | N x steps | collect s/it | learn s/it | total s/it | ratio to PPO ({plants[0]}) |")
             print("|---|---|---|---|---|---|---|")
             for r in rows:
