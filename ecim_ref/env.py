@@ -114,6 +114,8 @@ class AnymalEnv:
         self.model = load_model(self.terrain, cfg, fused_actuator.nuserdata(NUM_ACTIONS) if fused else 0)
         self.engine = make_engine(engine, self.model, self.num_envs, nthread, "cpu" if engine == "batch" else device)
         self.sim_device, self.record_substeps = self.engine.device, bool(record_substeps)
+        self.task_threads: int | None = 1
+        """torch threads of `step`'s own work (None: torch's setting); see `step`."""
         self.dt = cfg.sim_dt * cfg.decimation
         self.max_episode_length = int(math.ceil(cfg.episode_length_s / self.dt))
         self.resample_every = int(round(cfg.resampling_time_s / self.dt))
@@ -252,7 +254,22 @@ class AnymalEnv:
 
     # ------------------------------------------------------------------ step
     def step(self, actions):
-        """Advance every robot by one policy step (decimation physics steps)."""
+        """Advance every robot by one policy step (decimation physics steps).
+
+        The task's torch work runs on `task_threads` of torch's CPU threads (1; None: torch's setting):
+        its tensors are small ([N, 235] at most) and, threaded, they wait on the cores the physics threads
+        hold. Its results do not depend on the thread count: elementwise operations, reductions within a
+        robot's row, and random draws from the env's own generator, which torch makes serially."""
+        n = torch.get_num_threads()
+        if self.task_threads is None or n == self.task_threads or self.sim_device.type != "cpu":
+            return self._step(actions)
+        torch.set_num_threads(self.task_threads)
+        try:
+            return self._step(actions)
+        finally:
+            torch.set_num_threads(n)
+
+    def _step(self, actions):
         eng, cfg = self.engine, self.cfg
         a = torch.as_tensor(actions).detach().to(self.sim_device, eng.qpos.dtype)
         if tuple(a.shape) != (self.num_envs, NUM_ACTIONS):

@@ -1,4 +1,7 @@
-"""fused_actuator.py: the lagged PD law inside MuJoCo's step gives the torch law's bits, unstable robots included."""
+"""The collection's speed-ups keep the bits: the lagged PD law inside MuJoCo's step (fused_actuator.py) gives the
+torch law's, unstable robots included, and env.step's task on one torch thread gives the threaded task's."""
+
+import dataclasses
 
 import mujoco
 import numpy as np
@@ -6,6 +9,7 @@ import pytest
 import torch
 
 from ecim_ref import fused_actuator
+from ecim_ref.config import EnvConfig
 from ecim_ref.env import AnymalEnv, load_model
 from ecim_ref.terrain import make_terrain
 
@@ -98,5 +102,20 @@ def test_without_the_fused_law_the_torch_law_runs(monkeypatch):
 
 def test_substep_recording_and_the_ideal_pd_keep_the_reference_path():
     assert AnymalEnv("flat", 2, seed=0, record_substeps=True).model.nuserdata == 0
-    from ecim_ref.config import EnvConfig
     assert AnymalEnv("flat", 2, seed=0, cfg=EnvConfig(actuator="pd")).model.nuserdata == 0
+
+
+def test_the_task_on_one_thread_gives_the_threaded_tasks_bits():
+    cfg = dataclasses.replace(EnvConfig(), push_interval_s=0.2)  # training conditions, a push every 10 steps
+    one, many = AnymalEnv("rough", 512, seed=4, cfg=cfg), AnymalEnv("rough", 512, seed=4, cfg=cfg)
+    many.task_threads = None  # [512, 187] scans and [512, 235] observations: threaded under torch's setting
+    threads = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        assert torch.equal(one.reset(), many.reset())
+        g = torch.Generator().manual_seed(2)
+        for _ in range(30):
+            _step_both(one, many, torch.randn(512, 12, generator=g))
+            assert torch.get_num_threads() == 2  # restored after each step
+    finally:
+        torch.set_num_threads(threads)
