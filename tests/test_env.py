@@ -111,7 +111,9 @@ def test_height_scan_equals_the_terrain_surface_under_the_turned_grid(terrain):
     c, s = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
     h = env.terrain.height_at(xy[:, :1] + c * gx - s * gy, xy[:, 1:] + s * gx + c * gy)
     expected = np.clip(z[:, None] - 0.5 - h, -1, 1)
-    assert np.abs(scan - expected).max() < 1e-5  # float32 scan
+    # float32 scan: a point's sample index (x + border) / h, up to ~1000 on legged_gym's grid, rounds to ~1e-4 of a
+    # sample (1e-5 m), which a stair's riser (up to 0.21 m over 0.1 m) turns into 2e-5 m of height
+    assert np.abs(scan - expected).max() < 5e-5
     if terrain != "flat":
         assert np.ptp(expected) > 0.05  # the test sees relief
 

@@ -9,7 +9,7 @@ def _load():
 
 def test_off_terrain_and_side_classify_positions_against_the_extent():
     es = _load()
-    extent = (-5.0, 85.0, -5.0, 37.0)  # the default terrain's: 10 x 4 tiles of 8 m and a 5 m border
+    extent = (-5.0, 85.0, -5.0, 37.0)  # the grid before legged_gym's: 10 x 4 tiles of 8 m and a 5 m border
     xyz = np.array([[0.0, 0.0, 0.5],      # on it
                     [85.0, 37.0, 0.5],    # on its corner: still on it
                     [85.1, 10.0, 0.5],    # past the far row's edge
