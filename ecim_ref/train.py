@@ -154,6 +154,13 @@ class Trainer:
     def load_state_dict(self, sd: dict) -> None:
         if sd.get("config", {}).get("variant") != self.cfg.variant or sd["config"].get("terrain") != self.cfg.terrain:
             raise CheckpointError("checkpoint belongs to another variant or terrain")
+        from .settings import from_dict
+        saved = from_dict(sd["config"]).env  # a checkpoint before a field: the value it ran with (with_legacy_values)
+        if saved != self.cfg.env:  # the robots' rows, origins and simulation state are of the saved environment
+            diff = [f.name for f in dataclasses.fields(saved) if getattr(saved, f.name) != getattr(self.cfg.env, f.name)]
+            raise CheckpointError(f"checkpoint's environment differs in env.{', env.'.join(diff[:4])}: resume with "
+                                  f"the settings it was trained with (before legged_gym's grid: "
+                                  f"{' '.join('--set ' + o for o in C.OLD_GRID)})")
         self.iteration, self.env_steps, self.lr = sd["iteration"], sd["env_steps"], sd["lr"]
         self.ac.load_state_dict(sd["ac"])
         self.optimizer.load_state_dict(sd["optimizer"])

@@ -66,6 +66,21 @@ def test_interrupted_and_resumed_run_equals_an_uninterrupted_one(tmp_path, varia
     _same(load_checkpoint(tmp_path / "full" / CHECKPOINT), load_checkpoint(tmp_path / "part" / CHECKPOINT))
 
 
+def test_a_checkpoint_resumes_only_on_its_own_environment(tmp_path):
+    """The checkpoint holds the robots' rows, origins and simulation state of its environment: resumed on
+    another grid (a run started before legged_gym's grid, resumed with today's defaults), its robots would stand
+    on tiles of the other grid, so it is an error naming the settings, and the settings it ran with resume it."""
+    import dataclasses
+    old = _cfg("ppo", "rough")
+    old.env = dataclasses.replace(old.env, **C.PRE_GRID)
+    train(old, tmp_path, progress=False, stop_after=1)
+    with pytest.raises(CheckpointError, match="environment differs in env.num_cols, env.border.*env.num_cols=4"):
+        train(_cfg("ppo", "rough"), tmp_path, resume=True, progress=False)
+    again = _cfg("ppo", "rough")
+    again.env = dataclasses.replace(again.env, **C.PRE_GRID)
+    assert train(again, tmp_path, resume=True, progress=False).iteration == C.BUDGETS["smoke"].iterations
+
+
 def test_a_shorter_budget_is_the_prefix_of_a_longer_one(tmp_path):
     """Nothing in training depends on the total iterations: a run of N iterations is the
     first N iterations of a longer run, logs, evaluations and learner state alike (N a multiple
