@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -104,35 +105,50 @@ def _variant_config(v: str, terrain: str, budget: str, num_envs: int, nthread: i
     return validate(apply_overrides(cfg, overrides, ppo_skips_ecim=True))
 
 
+def _rounds(trainers: list, iterations: int):
+    """(round, index) of `iterations` rounds over `trainers`, each round in another order (round r starts
+    at trainer r mod n), so that a slower or faster stretch of a shared machine, and a trainer's place in
+    the round, fall on every trainer alike: the variants are timed in one sitting, iteration by iteration."""
+    n = len(trainers)
+    for r in range(iterations):
+        for k in range(n):
+            yield r, (r + k) % n
+
+
 def bench_train(variants, terrain: str, budget: str, iterations: int, nthread: int, torch_threads: int,
                 num_envs: int = 0, device: str = "cpu", engine: str = "auto", overrides=(),
                 plants=("current",), like=None) -> list[dict]:
-    """Seconds per iteration (collection, learning) of each variant, after one untimed warm-up
-    iteration; overrides ("NAME=VALUE", settings.apply_overrides) apply to every variant; `like`: a run
-    folder whose configuration every variant takes (`_variant_config`). With
-    plants ("current", "pre") each variant is timed on each plant in turn ("pre": config.PRE_PLANT,
-    the robot before legged_gym's was modelled), so both are measured in one run."""
+    """Seconds per iteration (collection, learning) of each variant: every variant's trainer is built and
+    warmed up by one untimed iteration, then they take turns, one iteration each, for `iterations` rounds
+    (`_rounds`), and each figure is the mean over its rounds. overrides ("NAME=VALUE",
+    settings.apply_overrides) apply to every variant; `like`: a run folder whose configuration every
+    variant takes (`_variant_config`). With plants ("current", "pre") each variant is timed on each plant
+    ("pre": config.PRE_PLANT, the robot before legged_gym's was modelled), so both are measured in one run."""
     from ..settings import format_value
     from ..train import Trainer
     import tempfile
-    rows = []
     pre = tuple(f"env.{k}={format_value(v)}" for k, v in C.PRE_PLANT.items())
-    for v, plant in ((v, p) for v in variants for p in plants):
-        cfg = _variant_config(v, terrain, budget, num_envs, nthread, torch_threads, device, engine,
-                              (*(pre if plant == "pre" else ()), *overrides), like)
-        with tempfile.TemporaryDirectory() as d:
-            tr = Trainer(cfg, d)
-            tr.iterate()  # warm-up iteration, not timed
-            t = []
-            for _ in range(iterations):
-                tr.iterate()
-                t.append(tr.timing[-1])
+    keys = [(v, p) for v in variants for p in plants]
+    with tempfile.TemporaryDirectory() as d:
+        trainers = []
+        for i, (v, plant) in enumerate(keys):
+            cfg = _variant_config(v, terrain, budget, num_envs, nthread, torch_threads, device, engine,
+                                  (*(pre if plant == "pre" else ()), *overrides), like)
+            (Path(d) / str(i)).mkdir()
+            trainers.append(Trainer(cfg, Path(d) / str(i)))
+            trainers[-1].iterate()  # warm-up iteration, not timed
+        t = [[] for _ in keys]
+        for _, i in _rounds(trainers, iterations):
+            trainers[i].iterate()
+            t[i].append(trainers[i].timing[-1])
+    rows = []
+    for (v, plant), tr, ti in zip(keys, trainers, t):
         rows.append(dict(variant=v, plant=plant, num_envs=tr.budget.num_envs, num_steps=tr.budget.num_steps,
-                         collect_s=float(np.mean([x["collect_s"] for x in t])),
-                         learn_s=float(np.mean([x["learn_s"] for x in t]))))
+                         collect_s=float(np.mean([x["collect_s"] for x in ti])),
+                         learn_s=float(np.mean([x["learn_s"] for x in ti]))))
         rows[-1]["iteration_s"] = rows[-1]["collect_s"] + rows[-1]["learn_s"]
     ppo = [r["iteration_s"] for r in rows if r["variant"] == "ppo" and r["plant"] == plants[0]]
-    base = float(np.mean(ppo)) if ppo else None  # repeat a variant to average out machine load
+    base = float(np.mean(ppo)) if ppo else None
     for r in rows:
         r["ratio_to_ppo"] = r["iteration_s"] / base if base else float("nan")
     return rows
@@ -165,73 +181,82 @@ def profile_learn(variants, terrain: str, budget: str, iterations: int, nthread:
                   num_envs: int = 0, device: str = "cpu", engine: str = "auto", overrides=(), like=None) -> list[dict]:
     """Where the learning phase's time goes: each part of LEARN_PARTS, in wall-clock seconds and in the
     process's CPU seconds (every thread) per iteration, the median over `iterations` timed iterations
-    after an untimed warm-up one, for each variant (`_variant_config`). The parts are timed by wrapping
-    the methods named in LEARN_PARTS on the run's own objects (nothing in the package changes);
+    after an untimed warm-up one, for each variant (`_variant_config`). The variants' trainers take turns,
+    one iteration each (`_rounds`), so that the machine's drift falls on all alike. The parts are timed by
+    wrapping the methods named in LEARN_PARTS on the run's own objects (nothing in the package changes);
     "values" and "backward_step" are the remainders of learn and ppo_update. MCRF's backward pass lies
     in "backward_step": ECIM's backward_step less PPO's is its cost (the same networks and batches)."""
     import tempfile
     from .. import train as train_mod
     from ..train import Trainer
-    rows = []
-    for v in variants:
-        cfg = _variant_config(v, terrain, budget, num_envs, nthread, torch_threads, device, engine, overrides, like)
-        acc: dict = {}
+    current: dict = {"acc": {}}  # the parts' seconds of the iteration being timed
 
-        def timed(name, f):
-            def g(*a, **k):
-                w0, c0 = time.perf_counter(), time.process_time()
-                try:
-                    return f(*a, **k)
-                finally:
-                    w, c = acc.setdefault(name, [0.0, 0.0])
-                    acc[name] = [w + time.perf_counter() - w0, c + time.process_time() - c0]
-            return g
-
-        def timed_iter(name, gen_fn):
-            def g(*a, **k):
-                it = gen_fn(*a, **k)
-                while True:
-                    try:
-                        item = timed(name, lambda: next(it))()
-                    except StopIteration:
-                        return
-                    yield item
-            return g
-
-        with tempfile.TemporaryDirectory() as d:
-            tr = Trainer(cfg, d)
-            tr.iterate()  # warm-up iteration, not timed
-            ob, im = tr.objective, tr.objective.imdeem
-            for name, o in (("icm", im and im.icm), ("rnd", im and im.rnd), ("cnt", im and im.cnt)):
-                if o is not None:
-                    o.reward, o.update = timed(f"{name}.reward", o.reward), timed(f"{name}.update", o.update)
-            ob.on_step = timed("on_step", ob.on_step)
-            ob.process_rollout = timed("process_rollout", ob.process_rollout)
-            ob.after_update = timed("after_update", ob.after_update)
-            if ob.mcrf is not None:
-                mcrf = ob.mcrf
-                ob.mcrf = type("TimedMCRF", (), {"__call__": lambda self, *a: timed("mcrf", mcrf)(*a)})()
-            loss_fn = ob.loss_fn()
-            ob.loss_fn = lambda: timed("loss", loss_fn)
-            tr.ac.evaluate = timed("evaluate", tr.ac.evaluate)
-            tr.storage.minibatches = timed_iter("minibatches", tr.storage.minibatches)
-            tr.storage.compute_returns = timed("compute_returns", tr.storage.compute_returns)
-            update = train_mod.ppo_update
-            train_mod.ppo_update = timed("ppo_update", update)
-            per_it = []
+    def timed(name, f):
+        def g(*a, **k):
+            w0, c0 = time.perf_counter(), time.process_time()
             try:
-                for _ in range(iterations):
-                    acc.clear()
-                    tr.collect()
-                    timed("learn", tr.learn)()
-                    per_it.append(dict(acc))
+                return f(*a, **k)
             finally:
-                train_mod.ppo_update = update
+                acc = current["acc"]
+                w, c = acc.setdefault(name, [0.0, 0.0])
+                acc[name] = [w + time.perf_counter() - w0, c + time.process_time() - c0]
+        return g
+
+    def timed_iter(name, gen_fn):
+        def g(*a, **k):
+            it = gen_fn(*a, **k)
+            while True:
+                try:
+                    item = timed(name, lambda: next(it))()
+                except StopIteration:
+                    return
+                yield item
+        return g
+
+    def wrap(tr) -> None:
+        ob, im = tr.objective, tr.objective.imdeem
+        for name, o in (("icm", im and im.icm), ("rnd", im and im.rnd), ("cnt", im and im.cnt)):
+            if o is not None:
+                o.reward, o.update = timed(f"{name}.reward", o.reward), timed(f"{name}.update", o.update)
+        ob.on_step = timed("on_step", ob.on_step)
+        ob.process_rollout = timed("process_rollout", ob.process_rollout)
+        ob.after_update = timed("after_update", ob.after_update)
+        if ob.mcrf is not None:
+            mcrf = ob.mcrf
+            ob.mcrf = type("TimedMCRF", (), {"__call__": lambda self, *a: timed("mcrf", mcrf)(*a)})()
+        loss_fn = ob.loss_fn()
+        ob.loss_fn = lambda: timed("loss", loss_fn)
+        tr.ac.evaluate = timed("evaluate", tr.ac.evaluate)
+        tr.storage.minibatches = timed_iter("minibatches", tr.storage.minibatches)
+        tr.storage.compute_returns = timed("compute_returns", tr.storage.compute_returns)
+
+    update = train_mod.ppo_update
+    with tempfile.TemporaryDirectory() as d:
+        trainers, cfgs = [], []
+        for i, v in enumerate(variants):
+            cfgs.append(_variant_config(v, terrain, budget, num_envs, nthread, torch_threads, device, engine,
+                                        overrides, like))
+            (Path(d) / str(i)).mkdir()
+            trainers.append(Trainer(cfgs[-1], Path(d) / str(i)))
+            trainers[-1].iterate()  # warm-up iteration, not timed
+            wrap(trainers[-1])
+        per_it = [[] for _ in trainers]
+        train_mod.ppo_update = timed("ppo_update", update)
+        try:
+            for _, i in _rounds(trainers, iterations):
+                current["acc"] = {}
+                trainers[i].collect()
+                timed("learn", trainers[i].learn)()
+                per_it[i].append(current["acc"])
+        finally:
+            train_mod.ppo_update = update
+    rows = []
+    for v, tr, cfg, its in zip(variants, trainers, cfgs, per_it):
         row = dict(variant=v, num_envs=tr.budget.num_envs, num_steps=tr.budget.num_steps, torch_threads=cfg.torch_threads)
         for part, _ in LEARN_PARTS:
             for j, unit in enumerate(("wall", "cpu")):
                 vals = []
-                for a in per_it:
+                for a in its:
                     g = lambda k: a.get(k, [0.0, 0.0])[j]  # noqa: E731
                     if part == "values":
                         x = g("learn") - g("process_rollout") - g("compute_returns") - g("ppo_update") - g("after_update")
