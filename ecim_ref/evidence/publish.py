@@ -19,6 +19,10 @@ What this module does, and why
   everything between them is rewritten, nothing outside them. At most MAX_BLOCK_LINES lines, so the
   front page stays a front page as runs land. It states the budgets and seeds first and says that a
   budget below the paper's is not a reproduction.
+* Each budget a set of its own: the paper budget's runs (evidence/paper, plan.PAPER) get their own
+  evidence/paper/REPORT.md and report/ once one has finished, and evidence/REPORT.md sets the two
+  side by side (report_budgets: each claim per budget, ECIM - PPO over samples on flat ground); the
+  block's last line gives the paper set's state.
 * Layout: REPORT.md beside README.md in evidence/, its tables and figures in evidence/report/ (the
   report's links point there); files of an earlier report that this one no longer makes are removed.
 * `--check` writes nothing and exits 1, naming each text file (REPORT.md, a table, README.md) that
@@ -45,6 +49,8 @@ README = ROOT / "README.md"
 REPORT_NAME = "REPORT.md"
 ASSETS = "report"
 """evidence/report/: the report's tables/ and figures/."""
+PAPER_SET = "paper"
+"""evidence/paper/: the paper budget's runs (plan.PAPER), its REPORT.md and report/."""
 BEGIN = "<!-- results: written by `python -m ecim_ref publish` from evidence/runs; edit the code, not these lines -->"
 END = "<!-- end of results -->"
 MAX_BLOCK_LINES = 20
@@ -154,43 +160,107 @@ def with_block(text: str, block: list[str], where: str = "the text") -> str:
     return "\n".join(lines[:lines.index(BEGIN) + 1] + block + lines[lines.index(END):])
 
 
-def report_text(report_md: str, block: list[str]) -> str:
-    """REPORT.md: the report with the block under its title and its links into ASSETS/."""
+def report_text(report_md: str, block: list[str], section=()) -> str:
+    """REPORT.md: the report with the block under its title, then `section` (lines), and its links into
+    ASSETS/."""
     title, _, rest = report_md.partition("\n")
-    rest = rest.replace("](figures/", f"]({ASSETS}/figures/")
-    return "\n".join([title, "", "## Summary (README's results block)", "", BEGIN, *block, END]) + "\n" + rest
+    head = [title, "", "## Summary (README's results block)", "", BEGIN, *block, END]
+    if section:
+        head += ["", *section]
+    return "\n".join(head).replace("](figures/", f"]({ASSETS}/figures/") + "\n" + rest.replace(
+        "](figures/", f"]({ASSETS}/figures/")
 
 
-def publish(evidence=EVIDENCE_DIR, readme=README, check: bool = False) -> list[Path]:
+def set_status(runs) -> str:
+    """A set's runs in one line: how many finished, on what, and each partial one's progress."""
+    from .report import run_progress
+    done, partial = [r for r in runs if r.finished], [run_progress(r) for r in runs if not r.finished]
+    text = f"{len(done)} finished run{'s' if len(done) != 1 else ''}"
+    if done:
+        vs = [A.PAPER_NAME[v] for v in dict.fromkeys(r.variant for r in done)]
+        ts = [_label(t) for t in ORDER if any(r.terrain == t for r in done)]
+        text += f" ({_and(vs)}; {_and(ts)})"
+    return text + (f"; partial (iterations done/planned): {', '.join(partial)}" if partial else "")
+
+
+def budgets(sets: dict, tables: dict, assets: Path) -> tuple[list[str], dict]:
+    """The section "Each budget beside the other" (report_budgets) and its files, {relative path: bytes}:
+    sets, set name -> its runs (partial ones too); tables, set name -> the folder of its report's tables
+    (only the sets with finished runs)."""
+    from . import report_budgets as RB
+    claims = {n: read_csv(Path(t) / "claims.csv") for n, t in tables.items()}
+    vrows = RB.verdict_rows(claims) if len(claims) > 1 else []
+    orows = RB.over_samples(sets)
+    files = {}
+    if orows:
+        import csv
+        import io
+        buf = io.StringIO()
+        w = csv.DictWriter(buf, fieldnames=list(orows[0]), lineterminator="\n")
+        w.writeheader()
+        w.writerows({k: repr(v) if isinstance(v, float) else v for k, v in r.items()} for r in orows)
+        files[Path("tables") / "over_samples.csv"] = buf.getvalue().encode()
+        files[Path("figures") / "over_samples.png"] = RB.figure(orows)
+    status = {n: set_status(runs) for n, runs in sets.items()}
+    return RB.section(status, vrows, orows, "over_samples.png" if orows else None), files
+
+
+def publish(evidence=EVIDENCE_DIR, readme=README, check: bool = False, paper=None) -> list[Path]:
     """Write evidence/REPORT.md, evidence/report/ and README's block from the finished runs of
-    `evidence`; with `check`, write nothing. Returns the text files that changed (or would)."""
+    `evidence`, and the paper budget's set (`paper`, default evidence/paper) beside it: its own
+    paper/REPORT.md and paper/report/ once it has finished runs, and in evidence/REPORT.md the section
+    "Each budget beside the other" (`budgets`); with `check`, write nothing. Returns the text files
+    that changed (or would)."""
     evidence, readme = Path(evidence), Path(readme)
-    runs = [r for r in load_runs(evidence) if r.finished]
+    paper = Path(paper) if paper is not None else evidence / PAPER_SET
+    every = load_runs(evidence)
+    runs = [r for r in every if r.finished]
     if not runs:
         raise ValueError(f"no finished run in {evidence}")
+    paper_runs = load_runs(paper) if (paper / "runs").is_dir() else []
     readme_text = readme.read_text()
     block_of(readme_text, str(readme))
     from .report import build_report
     with tempfile.TemporaryDirectory(prefix="ecim_publish_") as tmp:
         md = build_report(evidence, Path(tmp) / ASSETS, finished_only=True)
+        tables = {"standard": md.parent / "tables"}
+        outputs = [(evidence, md)]
+        if any(r.finished for r in paper_runs):
+            pmd = build_report(paper, Path(tmp) / PAPER_SET / ASSETS, finished_only=True)
+            tables["paper"] = pmd.parent / "tables"
+            outputs.append((paper, pmd))
+        section, extra = budgets({"standard": every, "paper": paper_runs}, tables, md.parent)
         block = results_block(runs, md.parent / "tables")
+        block.append(f"The paper's own budget (2048 robots × 24 steps × 2000 iterations), a set of its own: "
+                     f"{set_status(paper_runs)}.")
         if len(block) > MAX_BLOCK_LINES:
             raise ValueError(f"the results block has {len(block)} lines, more than {MAX_BLOCK_LINES}")
-        texts = {evidence / REPORT_NAME: report_text(md.read_text(), block),
+        for rel, data in extra.items():
+            (md.parent / rel).parent.mkdir(parents=True, exist_ok=True)
+            atomic_write_bytes(md.parent / rel, data)
+        texts = {evidence / REPORT_NAME: report_text(md.read_text(), block, section),
                  readme: with_block(readme_text, block, str(readme))}
-        made = {p.relative_to(md.parent): p for p in md.parent.rglob("*") if p.is_file() and p != md}
-        assets = evidence / ASSETS
+        if len(outputs) > 1:
+            pblock = [f"The paper's own budget: {set_status(paper_runs)}. Each budget beside the other: "
+                      f"`evidence/{REPORT_NAME}`."]
+            texts[paper / REPORT_NAME] = report_text(outputs[1][1].read_text(), pblock)
         changed = [p for p, text in texts.items() if not p.is_file() or p.read_text() != text]
-        changed += sorted(assets / rel for rel, p in made.items() if rel.parts[0] == "tables" and (
-            not (assets / rel).is_file() or (assets / rel).read_bytes() != p.read_bytes()))
+        writes = []
+        for where, m in outputs:
+            made = {p.relative_to(m.parent): p for p in m.parent.rglob("*") if p.is_file() and p != m}
+            assets = where / ASSETS
+            changed += sorted(assets / rel for rel, p in made.items() if rel.parts[0] == "tables" and (
+                not (assets / rel).is_file() or (assets / rel).read_bytes() != p.read_bytes()))
+            writes.append((assets, made))
         if check:
             return changed
-        for sub in ("tables", "figures"):
-            (assets / sub).mkdir(parents=True, exist_ok=True)
-        for old in (p for p in assets.rglob("*") if p.is_file() and p.relative_to(assets) not in made):
-            old.unlink()  # a table or figure this report no longer makes
-        for rel, p in made.items():
-            atomic_write_bytes(assets / rel, p.read_bytes())
+        for assets, made in writes:
+            for sub in ("tables", "figures"):
+                (assets / sub).mkdir(parents=True, exist_ok=True)
+            for old in (p for p in assets.rglob("*") if p.is_file() and p.relative_to(assets) not in made):
+                old.unlink()  # a table or figure this report no longer makes
+            for rel, p in made.items():
+                atomic_write_bytes(assets / rel, p.read_bytes())
         for p, text in texts.items():
             atomic_write_text(p, text)
     return changed
@@ -203,10 +273,12 @@ def add_arguments(p) -> None:
     p.add_argument("--check", action="store_true",
                    help="write nothing; exit 1 if REPORT.md, a table or README's block differs from what the "
                         "runs give now")
+    p.add_argument("--paper", type=Path, default=None,
+                   help="the paper budget's set, a folder holding runs/ (default: EVIDENCE/paper)")
 
 
 def run(args) -> int:
-    changed = publish(args.evidence, args.readme, args.check)
+    changed = publish(args.evidence, args.readme, args.check, args.paper)
     for p in changed:
         print(f"{'differs' if args.check else 'updated'}: {p}")
     if not changed:

@@ -93,3 +93,38 @@ def test_a_readme_without_its_markers_is_an_error_before_anything_is_written(tmp
 def test_the_committed_report_is_what_the_committed_runs_give():
     stale = P.publish(check=True)
     assert not stale, f"out of date: {[str(p.relative_to(ROOT)) for p in stale]}; run python -m ecim_ref publish"
+
+
+def test_the_paper_budget_is_a_set_of_its_own_beside_the_standard_one(tmp_path):
+    """evidence/paper's runs get their own report once one has finished, never a cell of the standard
+    one's; evidence/REPORT.md sets the two side by side, and README's block gives the paper set's state."""
+    evidence, readme = _evidence(tmp_path), tmp_path / "README.md"
+    readme.write_text(f"# before\n\n{P.BEGIN}\nold text\n{P.END}\n")
+    paper = evidence / P.PAPER_SET
+    part = paper / "runs" / "ppo" / "flat" / "seed1"
+    part.mkdir(parents=True)
+    src = evidence / "runs" / "ppo" / "flat" / "seed1"
+    for name in ("config.json", "eval.csv"):
+        shutil.copy(src / name, part / name)
+    rows = (src / "metrics.csv").read_text().splitlines()
+    (part / "metrics.csv").write_text("\n".join(rows[:201]) + "\n")  # 200 of its 500 iterations
+    P.publish(evidence, readme)
+    md = (evidence / P.REPORT_NAME).read_text()
+    assert "## Each budget beside the other" in md
+    assert "* **paper**: 0 finished runs; partial (iterations done/planned): ppo/flat/seed1 (200/500)" in md
+    assert "| standard | first search | 500 | 12,288,000 | 3 |" in md  # ECIM - PPO at the last evaluation
+    assert "](report/figures/over_samples.png)" in md and (evidence / P.ASSETS / "figures" / "over_samples.png").is_file()
+    assert P.block_of(readme.read_text())[-1].endswith("0 finished runs; partial (iterations done/planned): "
+                                                       "ppo/flat/seed1 (200/500).")
+    assert not (paper / P.REPORT_NAME).exists()  # nothing finished: no report of its own
+    for v in ("ppo", "ecim"):  # the paper set finished: its own report, and each claim at both budgets
+        for s in (1, 2, 3):
+            dst = paper / "runs" / v / "flat" / f"seed{s}"
+            shutil.rmtree(dst, ignore_errors=True)
+            shutil.copytree(evidence / "runs" / v / "flat" / f"seed{s}", dst)
+    P.publish(evidence, readme)
+    md, pmd = (evidence / P.REPORT_NAME).read_text(), (paper / P.REPORT_NAME).read_text()
+    assert "| Claim | Paper | standard | paper |" in md
+    assert "* **paper**: 6 finished runs (PPO and ECIM; flat)" in md
+    assert (paper / P.ASSETS / "tables" / "claims.csv").is_file() and "](report/figures/" in pmd
+    assert P.publish(evidence, readme, check=True) == []
