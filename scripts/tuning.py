@@ -35,11 +35,13 @@ BASE_LAMBDA = (0.003, 0.015)
 """lambda_T, lambda_S of the first search (x 1)."""
 STAGE1_M = (1.6, 8.0, 32.0, 80.0)
 """Stage 1: eta multipliers, meant for intrinsic returns of about 1, 5, 20, 50 % of the extrinsic ones."""
-STAGE2_BETA = (1.0, 2.0, 4.0)
-"""Stage 2: beta_max as multiples of PPO's coefficient."""
+STAGE2_BETA = (1.0, 1.5, 2.0, 4.0)
+"""Stage 2: beta_max as multiples of PPO's coefficient (1.5: stage 1's, not trained again)."""
 STAGE3_LAMBDA = (0.3, 1.0, 3.0)
 """Stage 3: multipliers of both lambdas."""
-STAGE1_BETA, STAGE1_LAMBDA = 2.0, 1.0
+STAGE1_BETA, STAGE1_LAMBDA = 1.5, 1.0
+"""Stage 1's beta_max (x c_PPO) and lambdas (x 1): 1.5 x by the protocol's amendment of 2026-12-25 (2 x, the
+coefficient at which PPO's seed 1 collapsed, collapsed ECIM's seed 1 too; docs/tuning_protocol.md)."""
 FLOORS = dict(int_ext_ratio=0.05, mcrf_grad_ratio=0.10)
 """The shares an active point reaches (means over the last 100 iterations and the seeds); and beta_max > c_PPO."""
 LAST = 100
