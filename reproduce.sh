@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Reproduce the paper's experiments at a chosen budget, then write the report.
-#   bash reproduce.sh --quick      serve the committed evidence (evidence/) in minutes: the report, a fresh
-#                                  evaluation of every final policy, a provenance re-run; no training
+#   bash reproduce.sh --quick      serve the committed evidence (evidence/, and the paper budget's evidence/paper
+#                                  into OUT/paper) in minutes: the report, a fresh evaluation of the final
+#                                  policies, a provenance re-run; no training
 #   bash reproduce.sh [--standard | --tiny | --paper | --smoke] [--seeds N] [--terrains a,b]
 #                     [--variants a,b] [--device D] [--engine batch|warp|auto] [--out DIR] [--no-calibrate]
 #                     [--set NAME=VALUE]

@@ -257,10 +257,16 @@ def run(args) -> int:
             raise ValueError(f"no evidence folder at {evidence} (give --evidence DIR)")
         plan = make_plan(args.budget, args.variants, args.terrains, args.seeds, evidence, args.device,
                          args.nthread, args.torch_threads, args.set, args.engine)
-        S.serve(plan, args.out, S.CHECK_ITERATIONS if args.check_iterations is None else args.check_iterations,
-                S.FRESH_EVAL_SEED if args.eval_seed is None else args.eval_seed,
-                optional=plan_of(args.budget).optional,
-                fresh_seeds=S.FRESH_SEEDS if args.fresh_seeds is None else args.fresh_seeds)
+        k = S.CHECK_ITERATIONS if args.check_iterations is None else args.check_iterations
+        seed = S.FRESH_EVAL_SEED if args.eval_seed is None else args.eval_seed
+        fresh = S.FRESH_SEEDS if args.fresh_seeds is None else args.fresh_seeds
+        md = S.serve(plan, args.out, k, seed, optional=plan_of(args.budget).optional, fresh_seeds=fresh)
+        paper = EVIDENCE_DIR / "paper"
+        if args.budget == "standard" and args.evidence is None and (paper / "runs").is_dir():
+            # the paper budget's set beside the evidence set: its own report, provenance and fresh evaluations
+            pplan = make_plan("paper", args.variants, args.terrains, args.seeds, paper, args.device,
+                              args.nthread, args.torch_threads, args.set, args.engine)
+            S.serve(pplan, md.parents[1] / "paper", k, seed, optional=plan_of("paper").optional, fresh_seeds=fresh)
         return 0
     given = [f"--{k.replace('_', '-')}" for k in QUICK_ONLY if getattr(args, k, None) is not None]
     if given:

@@ -42,6 +42,11 @@ What it does, and the choices
    largest relative difference (on another CPU type the logs part by a
    rounding at one iteration, which later ones amplify). The commit that
    made the run and the one that re-runs it are named beside.
+* The paper budget's set (evidence/paper, plan.PAPER) is served beside the
+  evidence set by `reproduce.sh --quick` (reproduce.run) into OUT/paper, the
+  same three parts; while none of its runs has finished, its report.md is
+  its state and the provenance check of its partial runs' logged iterations
+  (`served_only`).
 * The plan says which runs to expect: one not there yet is listed "not yet
   run" (the set is produced over several sittings), a partial one with its
   iterations; a folder of another configuration is an error
@@ -265,6 +270,25 @@ def _status_rows(plan, optional=()) -> list[dict]:
             for r in plan]
 
 
+def served_only(served: dict, out: Path) -> Path:
+    """OUT/report.md of a set without a finished run: the served sections (its status, the provenance
+    check of its partial runs) under a title that says so, with their tables; returns its path."""
+    from ..files import atomic_write_text
+    from ..run_folder import refuse_run_folder
+    from .report import served_sections
+    refuse_run_folder(out)
+    lines, csvs, fresh_md = served_sections(served)
+    md = "\n".join([f"# Served evidence of {served['evidence']}", "",
+                     "No run of this set has finished: there is no report of its results yet, only its state "
+                     "and the provenance check of the iterations it has logged.", "", *lines])
+    (out / "tables").mkdir(parents=True, exist_ok=True)
+    for name, rows in csvs.items():
+        write_csv(out / "tables" / name, rows)
+    atomic_write_text(out / "fresh_evaluation.md", fresh_md)
+    atomic_write_text(out / "report.md", md)
+    return out / "report.md"
+
+
 def serve(plan, out=None, check_iterations: int = CHECK_ITERATIONS, eval_seed: int = FRESH_EVAL_SEED,
           echo=print, optional=(), fresh_seeds: int = FRESH_SEEDS) -> Path:
     """`reproduce.sh --quick`: report, fresh evaluations (of seeds 1..fresh_seeds, `fresh_runs`) and
@@ -314,7 +338,10 @@ def serve(plan, out=None, check_iterations: int = CHECK_ITERATIONS, eval_seed: i
                   check_iterations=check_iterations, gait=gaits, diagrams=diagrams, fresh_seeds=fresh_seeds,
                   policies=policies)
     t = time.perf_counter()
-    md = build_report(evidence, out / "report", served=served, finished_only=True)
+    if n["finished"]:
+        md = build_report(evidence, out / "report", served=served, finished_only=True)
+    else:  # a set still training: its status and provenance check alone
+        md = served_only(served, out / "report")
     echo(f"report: {md} ({time.perf_counter() - t:.0f} s)")
     echo(f"served in {time.perf_counter() - t_start:.0f} s")
     return md

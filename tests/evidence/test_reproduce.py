@@ -426,3 +426,27 @@ def test_the_served_folder_is_named_relative_to_the_working_directory(tmp_path, 
     monkeypatch.chdir(tmp_path / "x")
     assert _shown(tmp_path / "x" / "evidence") == "evidence"
     assert _shown(tmp_path) == str(tmp_path)  # outside the working directory: as given
+
+
+@pytest.mark.mujoco
+def test_a_set_with_no_finished_run_is_served_its_state_and_provenance(fake_evidence, tmp_path):
+    """The paper budget's set while it trains: no report of results, but its partial runs' logged
+    iterations are re-run and compared (serve.served_only)."""
+    import shutil
+    from ecim_ref.evidence.serve import serve
+    ev = tmp_path / "ev"
+    src, dst = fake_evidence / "runs" / "ppo" / "flat" / "seed1", ev / "runs" / "ppo" / "flat" / "seed1"
+    dst.mkdir(parents=True)
+    shutil.copy(src / "config.json", dst / "config.json")
+    rows = (src / "metrics.csv").read_text().splitlines()
+    (dst / "metrics.csv").write_text("\n".join(rows[:3]) + "\n")  # 2 of its 3 iterations
+    evals = (src / "eval.csv").read_text().splitlines()
+    (dst / "eval.csv").write_text("\n".join(evals[:2]) + "\n")  # its evaluation at iteration 2
+    lines = []
+    md = serve(make_plan("smoke", variants="ppo", terrains="flat", out=ev), tmp_path / "q", check_iterations=2,
+               echo=lines.append)
+    text = md.read_text()
+    assert text.startswith("# Served evidence of ") and "No run of this set has finished" in text
+    assert "Partial: ppo/flat/seed1 (2/3)." in text
+    assert "* ppo/flat/seed1, first 2 iterations re-run: identical" in text
+    assert (md.parent / "tables" / "provenance.csv").is_file()
