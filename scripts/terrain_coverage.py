@@ -8,8 +8,10 @@ standard deviations s_E,t and s_P,t of EVIDENCE_DIR's finished runs; a trial dra
 many seed pairs as the runs have (independent normals: the pairs share the seed and nothing else),
 ECIM's mean being m_t (no effect) or m_t (1 + paper / 100) (the paper's overall % change). Each trial's
 interval is the report's (`stats.bootstrap` of `analysis.stat_pct`: se from each terrain's resamples)
-with three choices of degrees of freedom: n_min - 1 (the rule before), Satterthwaite (the report's)
-and sum(n_t - 1) (a fixed-effect model's residual df, which assumes one variance for all terrains);
+with four choices of degrees of freedom: n_min - 1 (the rule before), Satterthwaite (the report's),
+sum(n_t - 1) (a fixed-effect model's residual df, which assumes one variance for all terrains) and
+Satterthwaite's formula with unbiased estimates of the components' squares (each v_t^2 has expectation
+v_t^2 (1 + 2 / k_t) at k_t degrees of freedom, which biases Satterthwaite's df low);
 and, for the report's df, with PPO's mean held fixed in the resamples (the paired difference over
 PPO's mean, the other % estimator). Printed: the % of trials whose 95 % interval covers the true
 value (nominal 95 %) and, under the paper's effect, the % that exclude zero (the power).
@@ -45,9 +47,15 @@ def one(levels, effect):
     iv = S.bootstrap(groups, A.stat_pct, "sim", 2000)
     fixed = S.bootstrap(groups, fixed_denominator(np.array([g[1].mean() for g in groups])), "sim", 2000)
     n = [g.shape[1] for g in groups]
+    # the df from unbiased estimates of the components' squares (v_t^2 k / (k + 2), k = n_t - 1):
+    # (sum v)^2 / sum(v_t^2 / (k_t + 2)) - 2, within [min k, sum k]
+    v = np.array([S.bootstrap([g], A.stat_pct, "sim1", 2000)["se"] ** 2 for g in groups]) / len(groups) ** 2
+    k = np.array(n, dtype=float) - 1
+    unbiased = float(np.clip(v.sum() ** 2 / np.sum(v ** 2 / (k + 2)) - 2, k.min(), k.sum()))
     out = {}
     for name, df, r in (("n_min - 1", min(n) - 1, iv), ("Satterthwaite", iv["df"], iv),
-                        ("sum(n_t - 1)", sum(n) - len(n), iv), ("Satterthwaite, PPO's mean fixed",
+                        ("sum(n_t - 1)", sum(n) - len(n), iv),
+                        ("Satterthwaite from unbiased squares", unbiased, iv), ("Satterthwaite, PPO's mean fixed",
                                                                  fixed["df"], fixed)):
         half = S.t_quantile(df) * r["se"]
         lo, hi = r["estimate"] - half, r["estimate"] + half

@@ -129,6 +129,10 @@ def section(status: dict, vrows: list[dict], orows: list[dict], figure_name: str
          "Each budget's runs are a set of their own, analysed alone; nothing below pools two budgets. "
          "ECIM's runs of each set are named by their weights.", ""]
     L += [f"* **{n}**: {text}" for n, text in status.items()] + [""]
+    if "paper" in status:
+        L += ["The paper set follows the text's 2048 robots x 24 steps an iteration (Sec. 4.1), 2000 iterations: "
+              "98.3M samples a run. Table 1's batch size of 98304 would be 4096 robots x 24 steps "
+              "(PAPER_NOTES.md, the section on Table 1's batch of 98304).", ""]
     names = list(status)
     if vrows:
         L += ["Each claim at each budget (ours [95 % interval]: verdict), the rules of \"Paper claim vs "
