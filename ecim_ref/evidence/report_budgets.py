@@ -132,7 +132,8 @@ def section(status: dict, vrows: list[dict], orows: list[dict], figure_name: str
     if "paper" in status:
         L += ["The paper set follows the text's 2048 robots x 24 steps an iteration (Sec. 4.1), 2000 iterations: "
               "98.3M samples a run. Table 1's batch size of 98304 would be 4096 robots x 24 steps "
-              "(PAPER_NOTES.md, the section on Table 1's batch of 98304).", ""]
+              "(PAPER_NOTES.md, the section on Table 1's batch of 98304). So its Steps-to-R* in iterations are the paper's "
+              "own units, number for number; an iteration of the standard set is 1024 robots, half the paper's.", ""]
     names = list(status)
     if vrows:
         L += ["Each claim at each budget (ours [95 % interval]: verdict), the rules of \"Paper claim vs "
