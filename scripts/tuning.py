@@ -37,8 +37,9 @@ STAGE1_M = (1.6, 8.0, 32.0, 80.0)
 """Stage 1: eta multipliers, meant for intrinsic returns of about 1, 5, 20, 50 % of the extrinsic ones."""
 STAGE2_BETA = (1.0, 1.5, 2.0, 4.0)
 """Stage 2: beta_max as multiples of PPO's coefficient (1.5: stage 1's, not trained again)."""
-STAGE3_LAMBDA = (0.3, 1.0, 3.0)
-"""Stage 3: multipliers of both lambdas."""
+STAGE3_LAMBDA = (0.3, 1.0, 3.0, 10.0)
+"""Stage 3: multipliers of both lambdas (10: the protocol's second amendment, the first that can reach the
+MCRF floor)."""
 STAGE1_BETA, STAGE1_LAMBDA = 1.5, 1.0
 """Stage 1's beta_max (x c_PPO) and lambdas (x 1): 1.5 x by the protocol's amendment of 2026-12-25 (2 x, the
 coefficient at which PPO's seed 1 collapsed, collapsed ECIM's seed 1 too; docs/tuning_protocol.md)."""
@@ -104,18 +105,24 @@ def point_row(root: Path, name: str, variant: str = "ecim") -> dict | None:
     return row
 
 
-def active(row: dict, p: Point) -> bool:
-    return (p.beta > 1.0 and row["int_ext_ratio"] >= FLOORS["int_ext_ratio"]
-            and row["mcrf_grad_ratio"] >= FLOORS["mcrf_grad_ratio"])
+STAGE_FLOORS = {1: ("beta", "int_ext_ratio"), 2: ("beta", "int_ext_ratio"),
+                3: ("beta", "int_ext_ratio", "mcrf_grad_ratio")}
+"""The floors a stage's active points reach: those of the components tuned by then (the protocol's second
+amendment: MCRF's lambdas are stage 3's, so its floor is stage 3's)."""
 
 
-def pick(rows: dict, points: list[Point], floor_key: str) -> tuple[Point | None, str]:
-    """The stage's winner (docs/tuning_protocol.md): the highest score among its active points, a tie at 0.01
-    to the smaller weight; with no active point, the one closest to the stage's floor."""
+def active(row: dict, p: Point, floors=("beta", "int_ext_ratio", "mcrf_grad_ratio")) -> bool:
+    """Whether the point's components named in `floors` act: beta_max > c_PPO, the shares at their FLOORS."""
+    return all(p.beta > 1.0 if k == "beta" else row[k] >= FLOORS[k] for k in floors)
+
+
+def pick(rows: dict, points: list[Point], floor_key: str, stage: int = 3) -> tuple[Point | None, str]:
+    """The stage's winner (docs/tuning_protocol.md): the highest score among its active points (STAGE_FLOORS),
+    a tie at 0.01 to the smaller weight; with no active point, the one closest to the stage's floor."""
     done = [p for p in points if p.name in rows and rows[p.name]["seeds"] == len(SEEDS)]
     if len(done) < len(points):
         return None, f"{len(done)} of {len(points)} points finished"
-    act = [p for p in done if active(rows[p.name], p)]
+    act = [p for p in done if active(rows[p.name], p, STAGE_FLOORS[stage])]
     if act:
         best = max(act, key=lambda p: (round(rows[p.name]["reward"], 2), -p.m - p.beta - p.lam))
         return best, "highest final reward among the active points"
@@ -129,17 +136,17 @@ def pick(rows: dict, points: list[Point], floor_key: str) -> tuple[Point | None,
 def stages(rows: dict) -> list[tuple[list[Point], Point | None, str]]:
     """Each stage's points, winner and reason, as far as the finished runs allow."""
     s1 = [Point(m, STAGE1_BETA, STAGE1_LAMBDA) for m in STAGE1_M]
-    w1, why1 = pick(rows, s1, "int_ext_ratio")
+    w1, why1 = pick(rows, s1, "int_ext_ratio", 1)
     out = [(s1, w1, why1)]
     if w1 is None:
         return out
     s2 = [Point(w1.m, b, STAGE1_LAMBDA) for b in STAGE2_BETA]
-    w2, why2 = pick(rows, s2, "beta")
+    w2, why2 = pick(rows, s2, "beta", 2)
     out.append((s2, w2, why2))
     if w2 is None:
         return out
     s3 = [Point(w1.m, w2.beta, lam) for lam in STAGE3_LAMBDA]
-    w3, why3 = pick(rows, s3, "mcrf_grad_ratio")
+    w3, why3 = pick(rows, s3, "mcrf_grad_ratio", 3)
     out.append((s3, w3, why3))
     return out
 
