@@ -185,15 +185,17 @@ FRESH_COLUMNS = (("reward", "Reward", "{:.3f}"), ("distance", "Distance [m]", "{
 def provenance_line(c: dict) -> str:
     """One line of the provenance check: the run, its first K iterations re-run, identical or the largest difference."""
     head = f"{c['run']}, first {c['iterations']} iterations re-run: "
+    new = c.get("new_columns") or ""
+    tail = f" (columns logged since the run was made, not compared: {', '.join(new.split())})" if new else ""
     if c["identical"]:
-        return head + "identical"
+        return head + "identical" + tail
     line = head + (f"largest relative difference {c['rel_diff']:.3g} in column {c['column']} at iteration "
                    f"{c['iteration']} (fresh {c['fresh'] or 'empty'}, committed {c['committed'] or 'empty'})")
     first = c.get("first_iteration")
     if first and first != c["iteration"]:
         line += (f"; the first row that differs, iteration {first}, differs by at most "
                  f"{c['first_rel_diff']:.3g} ({c['first_column']})")
-    return line
+    return line + tail
 
 
 def served_sections(s: dict) -> tuple[list[str], dict, str]:

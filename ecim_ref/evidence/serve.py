@@ -96,18 +96,21 @@ def _rel(a: str, b: str) -> float:
 
 def compare_rows(fresh: list[dict], committed: list[dict]) -> dict:
     """Cell-by-cell comparison of two lists of CSV rows (dicts of strings, as files.read_csv gives):
-    identical, or the largest relative difference with its column, iteration and both cells, and the
+    over the committed rows' columns (a column the code has logged only since, `new_columns`, is listed, not
+    compared): identical, or the largest relative difference with its column, iteration and both cells, and the
     first row that differs with the largest relative difference in it (first_iteration, first_rel_diff,
     first_column): on another CPU type the logs part by rounding at one iteration and the adaptive
     learning rate's discrete steps then amplify it, so the first row tells where, and by how much, they part."""
     worst = dict(identical=True, rel_diff=0.0, column="", iteration="", fresh="", committed="",
-                 first_iteration="", first_rel_diff=0.0, first_column="")
+                 first_iteration="", first_rel_diff=0.0, first_column="", new_columns="")
+    logged = list(dict.fromkeys(k for c in committed for k in c))  # the columns the committed log has
+    worst["new_columns"] = " ".join(k for k in dict.fromkeys(k for f in fresh for k in f) if k not in logged)
     if len(fresh) != len(committed):
         worst.update(identical=False, rel_diff=1.0, column="(rows)", fresh=str(len(fresh)),
                      committed=str(len(committed)))
     for i, (f, c) in enumerate(zip(fresh, committed)):
         row = dict(rel=-1.0, column="")
-        for k in list(dict.fromkeys([*c, *f])):
+        for k in logged:  # a column logged only since the run was made is new, not a difference
             a, b = f.get(k) or "", c.get(k) or ""
             if a == b:
                 continue

@@ -302,6 +302,22 @@ def test_compare_rows_finds_the_largest_relative_difference():
     assert compare_rows(a, a[:1])["column"] == "(rows)"
 
 
+def test_a_column_logged_since_the_run_was_made_is_listed_and_a_dropped_one_differs():
+    """A run committed before a metrics.csv column existed (ECIM's shares) re-runs identically in every
+    column it logged; the new column is named, not compared. A column the code no longer logs differs."""
+    from ecim_ref.evidence.report import provenance_line
+    from ecim_ref.evidence.serve import compare_rows
+    committed = [{"iteration": "1", "x": "1.0"}, {"iteration": "2", "x": "2.0"}]
+    fresh = [{**r, "share": "0.5"} for r in committed]
+    c = compare_rows(fresh, committed)
+    assert c["identical"] and c["new_columns"] == "share"
+    assert provenance_line(dict(run="ecim/flat/seed2", iterations=2, **c)) == (
+        "ecim/flat/seed2, first 2 iterations re-run: identical (columns logged since the run was made, "
+        "not compared: share)")
+    c = compare_rows([{"iteration": "1"}, {"iteration": "2"}], committed)
+    assert not c["identical"] and (c["column"], c["rel_diff"]) == ("x", 1.0)
+
+
 def test_compare_rows_names_the_first_row_that_differs_and_its_largest_difference():
     from ecim_ref.evidence.report import provenance_line
     from ecim_ref.evidence.serve import compare_rows
