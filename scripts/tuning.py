@@ -197,15 +197,23 @@ def cmd_table(args) -> int:
                      f"{r['torque_rms_si']:.2f} | {_fmt(r['int_ext_ratio'])} | {_fmt(r['int_adv_var_share'])} | "
                      f"{_fmt(r['mcrf_grad_ratio'])} | {_fmt(r['beta_ratio_first'], '{:.2f}')}, "
                      f"{_fmt(r['beta_ratio'], '{:.2f}')} |")
-    print("\n".join(lines))
+    lines += ["", "Final reward by seed: " + "; ".join(
+        f"{r['point']} " + ", ".join(f"{x:.2f}" for x in r["rewards"]) for r in list(rows.values())), ""]
     for i, (pts, w, why) in enumerate(stages(rows), 1):
-        print(f"stage {i}: {'winner ' + w.name if w else 'open'} ({why})")
+        lines.append(f"* stage {i}: {'winner ' + w.name if w else 'open'} ({why})")
     full = [r for r in rows.values() if r["seeds"] == len(SEEDS)]
     if full:
-        print(f"unconstrained best: {max(full, key=lambda r: r['reward'])['point']}")
+        lines.append(f"* unconstrained best: {max(full, key=lambda r: r['reward'])['point']}")
+    print("\n".join(lines))
     if args.out:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
+        (out / "tuning.md").write_text(
+            "# ECIM's tuning: every point run so far\n\nWritten by `python scripts/tuning.py table --out "
+            f"{args.out}` from the runs under `{args.root}`; the protocol and its amendments: "
+            "docs/tuning_protocol.md. Final reward: the report's final return (the mean of the last 3 "
+            "evaluations), mean over the finished seeds, its 95 % t interval with three; shares: means over "
+            "the last 100 iterations.\n\n" + "\n".join(lines) + "\n")
         allr = ([ref] if ref else []) + list(rows.values())
         (out / "tuning.json").write_text(json.dumps(allr, indent=1) + "\n")
         with open(out / "tuning.csv", "w", newline="") as f:
