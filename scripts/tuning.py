@@ -81,6 +81,15 @@ def mean_last(run, key: str, first: bool = False) -> float:
     return float(v.mean()) if v.size else math.nan
 
 
+def _mean_defined(values) -> float:
+    """The mean over the seeds where a share is defined: a run whose task reward is 0 over its last 100
+    iterations (a collapse: every step's reward clipped at 0) has no int_ext_ratio, and it is left out of
+    the point's share, not made the point's (its final reward stays in the point's score)."""
+    v = np.array(values, dtype=float)
+    v = v[np.isfinite(v)]
+    return float(v.mean()) if v.size else math.nan
+
+
 def point_row(root: Path, name: str, variant: str = "ecim") -> dict | None:
     """The table row of one point: final reward over its finished seeds with a t interval, smoothness, shares."""
     runs = []
@@ -100,8 +109,9 @@ def point_row(root: Path, name: str, variant: str = "ecim") -> dict | None:
     for k in ("pitch_rms", "joint_acc_rms_si", "torque_rms_si"):
         row[k] = float(np.mean([final_value(r, k) for r in runs]))
     for k in ("int_ext_ratio", "int_adv_var_share", "mcrf_grad_ratio", "beta_ratio"):
-        row[k] = float(np.mean([mean_last(r, k) for r in runs]))
-    row["beta_ratio_first"] = float(np.mean([mean_last(r, "beta_ratio", first=True) for r in runs]))
+        row[k] = _mean_defined([mean_last(r, k) for r in runs])
+    row["beta_ratio_first"] = _mean_defined([mean_last(r, "beta_ratio", first=True) for r in runs])
+    row["undefined"] = sum(not math.isfinite(mean_last(r, "int_ext_ratio")) for r in runs)
     return row
 
 
@@ -192,7 +202,8 @@ def cmd_table(args) -> int:
     lines = ["| point | seeds | final reward [95 % t] | pitch RMS | joint acc. RMS | torque RMS | int/ext | "
              "int. adv. var. | MCRF grad. ratio | beta/c_PPO first, last 100 |", "|" + "---|" * 10]
     for r in [x for x in (ref, other) if x] + list(rows.values()):
-        lines.append(f"| {r['point']} | {r['seeds']} | {r['reward']:.2f} [{_fmt(r['lo'], '{:.2f}')}, "
+        seeds = f"{r['seeds']}" + (f" ({r['undefined']} with no task reward)" if r.get("undefined") else "")
+        lines.append(f"| {r['point']} | {seeds} | {r['reward']:.2f} [{_fmt(r['lo'], '{:.2f}')}, "
                      f"{_fmt(r['hi'], '{:.2f}')}] | {r['pitch_rms']:.4f} | {r['joint_acc_rms_si']:.1f} | "
                      f"{r['torque_rms_si']:.2f} | {_fmt(r['int_ext_ratio'])} | {_fmt(r['int_adv_var_share'])} | "
                      f"{_fmt(r['mcrf_grad_ratio'])} | {_fmt(r['beta_ratio_first'], '{:.2f}')}, "
