@@ -40,7 +40,7 @@ import tempfile
 from pathlib import Path
 
 from . import analysis as A
-from ..files import atomic_write_bytes, atomic_write_text, read_csv
+from ..files import atomic_write_bytes, atomic_write_text, read_csv, write_csv
 from .plan import EVIDENCE_DIR
 from .report_runs import ORDER, load_runs
 
@@ -183,26 +183,19 @@ def set_status(runs) -> str:
     return text + (f"; partial (iterations done/planned): {', '.join(partial)}" if partial else "")
 
 
-def budgets(sets: dict, tables: dict, assets: Path) -> tuple[list[str], dict]:
-    """The section "Each budget beside the other" (report_budgets) and its files, {relative path: bytes}:
-    sets, set name -> its runs (partial ones too); tables, set name -> the folder of its report's tables
-    (only the sets with finished runs)."""
+def budgets(sets: dict, tables: dict, report_dir: Path) -> list[str]:
+    """The section "Each budget beside the other" (report_budgets); its table and figure are written into
+    `report_dir` (tables/over_samples.csv, figures/over_samples.png). sets: set name -> its runs (partial
+    ones too); tables: set name -> the folder of its report's tables (only the sets with finished runs)."""
     from . import report_budgets as RB
     claims = {n: read_csv(Path(t) / "claims.csv") for n, t in tables.items()}
     vrows = RB.verdict_rows(claims) if len(claims) > 1 else []
     orows = RB.over_samples(sets)
-    files = {}
     if orows:
-        import csv
-        import io
-        buf = io.StringIO()
-        w = csv.DictWriter(buf, fieldnames=list(orows[0]), lineterminator="\n")
-        w.writeheader()
-        w.writerows({k: repr(v) if isinstance(v, float) else v for k, v in r.items()} for r in orows)
-        files[Path("tables") / "over_samples.csv"] = buf.getvalue().encode()
-        files[Path("figures") / "over_samples.png"] = RB.figure(orows)
+        write_csv(report_dir / "tables" / "over_samples.csv", orows)
+        atomic_write_bytes(report_dir / "figures" / "over_samples.png", RB.figure(orows))
     status = {n: set_status(runs) for n, runs in sets.items()}
-    return RB.section(status, vrows, orows, "over_samples.png" if orows else None), files
+    return RB.section(status, vrows, orows, "over_samples.png" if orows else None)
 
 
 def publish(evidence=EVIDENCE_DIR, readme=README, check: bool = False, paper=None) -> list[Path]:
@@ -229,15 +222,12 @@ def publish(evidence=EVIDENCE_DIR, readme=README, check: bool = False, paper=Non
             pmd = build_report(paper, Path(tmp) / PAPER_SET / ASSETS, finished_only=True)
             tables["paper"] = pmd.parent / "tables"
             outputs.append((paper, pmd))
-        section, extra = budgets({"standard": every, "paper": paper_runs}, tables, md.parent)
+        section = budgets({"standard": every, "paper": paper_runs}, tables, md.parent)
         block = results_block(runs, md.parent / "tables")
         block.append(f"The paper's own budget (2048 robots × 24 steps × 2000 iterations), a set of its own: "
                      f"{set_status(paper_runs)}.")
         if len(block) > MAX_BLOCK_LINES:
             raise ValueError(f"the results block has {len(block)} lines, more than {MAX_BLOCK_LINES}")
-        for rel, data in extra.items():
-            (md.parent / rel).parent.mkdir(parents=True, exist_ok=True)
-            atomic_write_bytes(md.parent / rel, data)
         texts = {evidence / REPORT_NAME: report_text(md.read_text(), block, section),
                  readme: with_block(readme_text, block, str(readme))}
         if len(outputs) > 1:
