@@ -111,8 +111,19 @@ def point_row(root: Path, name: str, variant: str = "ecim") -> dict | None:
     for k in ("int_ext_ratio", "int_adv_var_share", "mcrf_grad_ratio", "beta_ratio"):
         row[k] = _mean_defined([mean_last(r, k) for r in runs])
     row["beta_ratio_first"] = _mean_defined([mean_last(r, "beta_ratio", first=True) for r in runs])
-    row["undefined"] = sum(not math.isfinite(mean_last(r, "int_ext_ratio")) for r in runs)
+    row["no_task_reward"] = sum(no_task_reward(r) for r in runs)
     return row
+
+
+NO_TASK_RETURN = 1e-3
+"""A run "has no task reward" when its mean training return (the task's, clipped at 0 per step as
+legged_gym does) is under this over its last 100 iterations; a walking run's is 12-15 on flat ground."""
+
+
+def no_task_reward(run) -> bool:
+    """True for a collapsed run: every step's task reward clipped at 0 over its last 100 iterations. Read
+    from the task return itself, so that a PPO run (which has no int_ext_ratio) is judged the same way."""
+    return not mean_last(run, "mean_return") >= NO_TASK_RETURN
 
 
 STAGE_FLOORS = {1: ("beta", "int_ext_ratio"), 2: ("beta", "int_ext_ratio"),
@@ -202,7 +213,7 @@ def cmd_table(args) -> int:
     lines = ["| point | seeds | final reward [95 % t] | pitch RMS | joint acc. RMS | torque RMS | int/ext | "
              "int. adv. var. | MCRF grad. ratio | beta/c_PPO first, last 100 |", "|" + "---|" * 10]
     for r in [x for x in (ref, other) if x] + list(rows.values()):
-        seeds = f"{r['seeds']}" + (f" ({r['undefined']} with no task reward)" if r.get("undefined") else "")
+        seeds = f"{r['seeds']}" + (f" ({r['no_task_reward']} with no task reward)" if r.get("no_task_reward") else "")
         lines.append(f"| {r['point']} | {seeds} | {r['reward']:.2f} [{_fmt(r['lo'], '{:.2f}')}, "
                      f"{_fmt(r['hi'], '{:.2f}')}] | {r['pitch_rms']:.4f} | {r['joint_acc_rms_si']:.1f} | "
                      f"{r['torque_rms_si']:.2f} | {_fmt(r['int_ext_ratio'])} | {_fmt(r['int_adv_var_share'])} | "

@@ -40,3 +40,20 @@ def test_a_stage_is_open_until_every_point_has_three_seeds():
     rows = {p.name: _row(25.0, 0.1, 0.2) for p in pts}
     rows[pts[0].name]["seeds"] = 1
     assert T.pick(rows, pts, "int_ext_ratio", 1) == (None, "3 of 4 points finished")
+
+
+class _Run:
+    def __init__(self, **cols):
+        import numpy as np
+        self.cols = {k: np.asarray(v, dtype=float) for k, v in cols.items()}
+
+    def col(self, key):
+        return self.cols[key]
+
+
+def test_no_task_reward_is_read_from_the_task_return_so_a_walking_ppo_run_is_not_counted():
+    nan = float("nan")
+    walking_ppo = _Run(mean_return=[14.0] * 100, int_ext_ratio=[nan] * 100)  # PPO has no int/ext ratio
+    collapsed = _Run(mean_return=[2e-7] * 100, int_ext_ratio=[nan] * 100)
+    assert not T.no_task_reward(walking_ppo)
+    assert T.no_task_reward(collapsed)
