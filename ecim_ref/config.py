@@ -262,6 +262,9 @@ class ECIMConfig:
     """learning rate of the ICM and RND networks."""
     intrinsic_epochs: AtLeastOne = 1
     """passes over the rollout to train ICM and RND per iteration."""
+    intrinsic_cap: NonNegative = 0.0
+    """IMDEEM's dynamic adjustment (intrinsic.bonus_scale): a rollout's bonuses are scaled so that they sum to at
+    most this times its task reward; 0: none (the first search's runs; a config.json without it means 0)."""
     reward_outlier_sigma: NonNegative = 5.0
     """the ICM and RND reward normalisers winsorise each raw error at mean + k std, and each discounted sum at
     mean +- k std, of their running statistics (intrinsic.RewardNormaliser); 0: Burda's as published (the first

@@ -6,6 +6,7 @@ Architecture", and Fig. 2 (the data update flow).
 Key equations
 -------------
 (15)  r~_t = r_t + r_icm_t + r_rnd_t + r_cnt_t                  (intrinsic.combined_reward)
+      the bonuses scaled by k = min(1, cap sum r / sum r_int)      (intrinsic.bonus_scale, cap > 0)
 (16)  L(theta) = E[L^PPO_t(theta; r~_t)] + lambda_T L_T + lambda_S L_S
                  - beta_t E[H(pi_theta(.|s_t))]
 
@@ -39,7 +40,7 @@ import torch
 
 from .config import ECIMConfig, PPOConfig
 from .entropy import AdaptiveEntropy, DiscountedReturnTracker, entropy_term, r_max_from_step_bound
-from .intrinsic import IMDEEM, combined_reward
+from .intrinsic import IMDEEM, bonus_scale, combined_reward
 from .smooth import MCRF
 from .ppo import compute_gae, entropy_bonus_loss
 from .task import obs_indices
@@ -160,7 +161,8 @@ class Objective:
         return total_loss(L_ppo, L_smooth, entropy, beta_t), stats
 
     def process_rollout(self, storage) -> dict:
-        """Eq. (15): add the intrinsic rewards to the stored extrinsic ones."""
+        """Eq. (15): add the intrinsic rewards to the stored extrinsic ones (scaled by `bonus_scale` when
+        ECIMConfig.intrinsic_cap > 0, its factor logged as int_scale)."""
         logs = {"beta_t": self.entropy_coef()}
         if self.aecpom is not None:
             logs["R_t"] = self.aecpom.R_t
@@ -170,6 +172,10 @@ class Objective:
         s, s_next = self._novelty(storage.obs), self._novelty(storage.next_obs)
         with torch.no_grad():
             r = self.imdeem.rewards(s, storage.actions, s_next, storage.dones)
+        if self.cfg.intrinsic_cap > 0:  # "the intrinsic reward is dynamically adjusted" (Sec. 3.3)
+            k = bonus_scale(storage.rewards, r["r_icm"] + r["r_rnd"] + r["r_cnt"], self.cfg.intrinsic_cap)
+            r = {name: k * v for name, v in r.items()}
+            logs["int_scale"] = k
         storage.rewards = combined_reward(storage.rewards, r["r_icm"], r["r_rnd"], r["r_cnt"])  # eq. (15)
         for k in ("r_icm", "r_rnd", "r_cnt"):
             if k in r:

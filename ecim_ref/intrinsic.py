@@ -13,6 +13,8 @@ Key equations
     (13) N_hat(s) = rho(s)(1 - rho'(s)) / (rho'(s)(1 - rho(s)))      (as printed)
     (14) r^cnt_t = eta_cnt / sqrt(N_hat(s_t))
     (15) r~_t = r_t + r^icm_t + r^rnd_t + r^cnt_t
+         with each bonus times k = min(1, cap sum r / sum r_int) over the rollout when cap > 0
+         ("the intrinsic reward is dynamically adjusted", Sec. 3.3; `bonus_scale`)
 
 What the paper leaves open and what we chose
 --------------------------------------------
@@ -55,6 +57,17 @@ What the paper leaves open and what we chose
   including the current visit, so an unseen state earns exactly eta_cnt
   (Bellemare's + 0.01 would give 10 eta).  Rewards use the counts from before
   the rollout; `update` adds its states afterwards.
+* "The intrinsic reward is dynamically adjusted" (Sec. 3.3, no rule given):
+  with cap > 0 (`ECIMConfig.intrinsic_cap`), a rollout's three bonuses are
+  scaled together by k = min(1, cap sum r / sum r_int), so that they never
+  sum to more than cap times the task reward of the same rollout
+  (`bonus_scale`).  The normalised bonuses have a fixed size while the task
+  reward, clipped at 0 per step (legged_gym's only_positive_rewards), starts
+  near 0: without the cap, etas that give 5 % of the task's return late in
+  training give 60-300 times the task's in the first iterations, and the
+  policy learns to fall (PAPER_NOTES.md, "How much of ECIM acts").  With
+  cap = 1 the etas set the share once the robot walks, and the bonus never
+  outweighs the task.  cap = 0 (no adjustment) is the first search's.
 * Default eta (eta_icm = eta_rnd = 0.002, eta_cnt = 0.0005; the paper gives
   none): each bonus about 1 % of legged_gym's task reward per policy step;
   ten times larger, the bonuses outweighed the near-zero task reward of the
@@ -78,7 +91,7 @@ import math
 import torch
 from torch import nn
 
-__all__ = ["RunningMeanStd", "RewardNormaliser", "ICM", "RND", "PseudoCount", "combined_reward", "IMDEEM"]
+__all__ = ["RunningMeanStd", "RewardNormaliser", "ICM", "RND", "PseudoCount", "combined_reward", "bonus_scale", "IMDEEM"]
 
 
 def _bad_shapes(fn: str, expected: str, **given) -> ValueError:
@@ -485,6 +498,22 @@ def combined_reward(r, r_icm=0.0, r_rnd=0.0, r_cnt=0.0):
         raise _bad_shapes("combined_reward", "r [T, N] and each bonus of its shape (or a scalar)",
                           r=r, r_icm=r_icm, r_rnd=r_rnd, r_cnt=r_cnt)
     return r + r_icm + r_rnd + r_cnt  # r~ = r + r_icm + r_rnd + r_cnt
+
+
+def bonus_scale(r: torch.Tensor, r_int: torch.Tensor, cap: float) -> float:
+    """IMDEEM's dynamic adjustment (module doc): the factor k by which a rollout's bonuses are multiplied
+    before eq. (15), k = min(1, cap sum r / sum r_int) over every step and robot (r: the task rewards
+    [T, N], r_int: the summed bonuses [T, N]); 0 when the task's sum is not positive; 1 when cap = 0 (off)
+    or there is no bonus."""
+    if cap < 0 or not math.isfinite(cap):
+        raise ValueError(f"bonus_scale: cap must be a finite number >= 0, got {cap}")
+    if r.shape != r_int.shape:
+        raise _bad_shapes("bonus_scale", "r and r_int of one shape ([T, N])", r=r, r_int=r_int)
+    s_int = float(r_int.double().sum())
+    if cap == 0 or s_int <= 0:
+        return 1.0
+    s_ext = float(r.double().sum())
+    return min(1.0, cap * s_ext / s_int) if s_ext > 0 else 0.0  # k = min(1, cap sum r / sum r_int)
 
 
 class IMDEEM:

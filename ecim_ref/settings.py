@@ -295,7 +295,7 @@ def with_legacy_values(d: dict) -> dict:
     """A copy of a config dict with the values an older config.json ran with but does not record: PRE_PLANT
     where it has no `env.actuator` (written before the plant settings), PRE_GRID where it has no `env.border`
     (written before legged_gym's grid), Burda's normaliser where its `ecim` has no `reward_outlier_sigma`
-    (written before the winsorising one); the keys it records are kept."""
+    (written before the winsorising one), no cap on the bonus where it has no `intrinsic_cap`; the keys it records are kept."""
     d = copy.deepcopy(d)
     env = d.get("env")
     for marker, values in (("actuator", PRE_PLANT), ("border", PRE_GRID)):
@@ -303,8 +303,9 @@ def with_legacy_values(d: dict) -> dict:
             for k, v in values.items():
                 env.setdefault(k, v)
     ecim = d.get("ecim")
-    if isinstance(ecim, dict):  # written before the intrinsic normalisers winsorised
+    if isinstance(ecim, dict):  # written before the intrinsic normalisers winsorised / the bonus was capped
         ecim.setdefault("reward_outlier_sigma", 0.0)
+        ecim.setdefault("intrinsic_cap", 0.0)
     return d
 
 

@@ -43,6 +43,10 @@ MCRF floor)."""
 STAGE1_BETA, STAGE1_LAMBDA = 1.5, 1.0
 """Stage 1's beta_max (x c_PPO) and lambdas (x 1): 1.5 x by the protocol's amendment of 2026-12-25 (2 x, the
 coefficient at which PPO's seed 1 collapsed, collapsed ECIM's seed 1 too; docs/tuning_protocol.md)."""
+CAP = 1.0
+"""Every stage's ecim.intrinsic_cap: a rollout's bonuses never sum to more than its task reward (the protocol's
+third amendment: without a cap, m = 8 gave 60-300 times the task's reward in the first iterations and its
+seeds learned to fall)."""
 FLOORS = dict(int_ext_ratio=0.05, mcrf_grad_ratio=0.10)
 """The shares an active point reaches (means over the last 100 iterations and the seeds); and beta_max > c_PPO."""
 LAST = 100
@@ -60,18 +64,21 @@ class Point:
     m: float
     beta: float
     lam: float
+    cap: float = 0.0
+    """ecim.intrinsic_cap (0: none, the points run before the protocol's third amendment)."""
 
     @property
     def name(self) -> str:
-        return f"ecim_m{self.m:g}_beta{self.beta:g}x_lambda{self.lam:g}x"
+        return f"ecim_m{self.m:g}_beta{self.beta:g}x_lambda{self.lam:g}x" + (f"_cap{self.cap:g}" if self.cap else "")
 
     def settings(self) -> list[str]:
         c = c_ppo()
         eta = [f"ecim.eta_icm={BASE_ETA[0] * self.m:.6g}", f"ecim.eta_rnd={BASE_ETA[1] * self.m:.6g}",
                f"ecim.eta_cnt={BASE_ETA[2] * self.m:.6g}"]
         lam = [f"ecim.lambda_T={BASE_LAMBDA[0] * self.lam:.6g}", f"ecim.lambda_S={BASE_LAMBDA[1] * self.lam:.6g}"]
+        cap = [f"ecim.intrinsic_cap={self.cap:g}"] if self.cap else []
         return [f"ppo.entropy_coef={c:g}", f"ecim.beta_max={c * self.beta:.6g}", *eta, *lam,
-                "ecim.reward_outlier_sigma=5"]
+                "ecim.reward_outlier_sigma=5", *cap]
 
 
 def mean_last(run, key: str, first: bool = False) -> float:
@@ -156,17 +163,17 @@ def pick(rows: dict, points: list[Point], floor_key: str, stage: int = 3) -> tup
 
 def stages(rows: dict) -> list[tuple[list[Point], Point | None, str]]:
     """Each stage's points, winner and reason, as far as the finished runs allow."""
-    s1 = [Point(m, STAGE1_BETA, STAGE1_LAMBDA) for m in STAGE1_M]
+    s1 = [Point(m, STAGE1_BETA, STAGE1_LAMBDA, CAP) for m in STAGE1_M]
     w1, why1 = pick(rows, s1, "int_ext_ratio", 1)
     out = [(s1, w1, why1)]
     if w1 is None:
         return out
-    s2 = [Point(w1.m, b, STAGE1_LAMBDA) for b in STAGE2_BETA]
+    s2 = [Point(w1.m, b, STAGE1_LAMBDA, CAP) for b in STAGE2_BETA]
     w2, why2 = pick(rows, s2, "beta", 2)
     out.append((s2, w2, why2))
     if w2 is None:
         return out
-    s3 = [Point(w1.m, w2.beta, lam) for lam in STAGE3_LAMBDA]
+    s3 = [Point(w1.m, w2.beta, lam, CAP) for lam in STAGE3_LAMBDA]
     w3, why3 = pick(rows, s3, "mcrf_grad_ratio", 3)
     out.append((s3, w3, why3))
     return out

@@ -191,6 +191,7 @@ INVALID = [  # (overrides on TrainConfig(), the field the message must name)
     (["variant=ecim", "ecim.R_max=-1"], "ecim.R_max"), (["variant=ecim", "ecim.lambda_T=-1"], "ecim.lambda_T"),
     (["variant=ecim", "ecim.lambda_S=-1"], "ecim.lambda_S"), (["variant=ecim", "ecim.sigma=-1"], "ecim.sigma"),
     (["variant=ecim", "ecim.reward_outlier_sigma=-1"], "ecim.reward_outlier_sigma"),
+    (["variant=ecim", "ecim.intrinsic_cap=-1"], "ecim.intrinsic_cap"),
     (["variant=ecim", "ecim.mcrf_subsample=0"], "ecim.mcrf_subsample"),
     (["variant=ecim", "ecim.mcrf_subsample=1.5"], "ecim.mcrf_subsample"),
     (["variant=ecim", "ecim.eta_icm=-1"], "ecim.eta_icm"), (["variant=ecim", "ecim.eta_rnd=-1"], "ecim.eta_rnd"),

@@ -113,6 +113,20 @@ def test_intrinsic_rewards_reach_gae_and_the_aecpom_return_is_extrinsic(monkeypa
     assert finished and list(tr.objective.aecpom.window) == pytest.approx(finished, rel=1e-6)
 
 
+def test_with_a_cap_gae_sees_the_bonuses_scaled_by_bonus_scale_and_the_factor_is_logged(monkeypatch):
+    def capped(tr):
+        tr.objective.cfg = dataclasses.replace(tr.objective.cfg, intrinsic_cap=0.5)
+
+    tr, rec = one_iteration("ecim", monkeypatch, capped)
+    r_ext = torch.stack(rec["env_rewards"])
+    b = rec["bonuses"]
+    r_int = b["r_icm"] + b["r_rnd"] + b["r_cnt"]
+    k = tr.rows[-1]["int_scale"]
+    assert k == pytest.approx(min(1.0, 0.5 * float(r_ext.double().sum()) / float(r_int.double().sum())))
+    assert 0 <= k < 1  # a smoke run's task reward is far below its bonuses
+    assert torch.allclose(rec["gae_rewards"], r_ext + k * r_int)  # eq. (15) with the bonuses scaled
+
+
 @pytest.mark.parametrize("variant, aecpom, mcrf, imdeem", [
     ("ppo", False, False, False), ("ecim", True, True, True), ("ecim_minus_aecpom", False, True, True),
     ("ecim_minus_mcrf", True, False, True), ("ecim_minus_imdeem", True, True, False)])

@@ -13,7 +13,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from ecim_ref.intrinsic import (ICM, IMDEEM, RND, PseudoCount, RewardNormaliser,  # noqa: E402
-                                RunningMeanStd, combined_reward)
+                                RunningMeanStd, bonus_scale, combined_reward)
 
 torch.set_num_threads(1)
 MODULE = ROOT / "ecim_ref" / "intrinsic.py"
@@ -243,6 +243,21 @@ def test_eq14_and_eq15_hand_values():
     assert combined_reward(1.0, 0.1, 0.2, 0.3) == pytest.approx(1.6)
     t = combined_reward(torch.ones(2, 3), torch.full((2, 3), 0.5), 0.0, torch.full((2, 3), 0.25))
     assert torch.allclose(t, torch.full((2, 3), 1.75))
+
+
+def test_bonus_scale_caps_the_rollouts_bonus_at_cap_times_its_task_reward():
+    r = torch.tensor([[0.0, 0.02], [0.01, 0.03]])  # sum 0.06
+    r_int = torch.tensor([[0.1, 0.0], [0.1, 0.1]])  # sum 0.3
+    assert bonus_scale(r, r_int, 1.0) == pytest.approx(0.06 / 0.3)  # min(1, 1 x 0.06 / 0.3) = 0.2
+    assert bonus_scale(r, r_int, 0.5) == pytest.approx(0.1)
+    assert bonus_scale(r, r_int * 0.01, 1.0) == 1.0  # a bonus under the cap is left alone
+    assert bonus_scale(r, r_int, 0.0) == 1.0  # cap 0: no adjustment
+    assert bonus_scale(torch.zeros(2, 2), r_int, 1.0) == 0.0  # no task reward, no bonus
+    assert bonus_scale(r, torch.zeros(2, 2), 1.0) == 1.0
+    with pytest.raises(ValueError, match="bonus_scale"):
+        bonus_scale(r, r_int[:1], 1.0)
+    with pytest.raises(ValueError, match="cap"):
+        bonus_scale(r, r_int, -1.0)
 
 
 def test_simhash_is_deterministic_and_centred_on_first_batch():

@@ -34,6 +34,8 @@ def weights_label(cfg: dict) -> str:
     diff = [f"{k}={e[k]:g}" for k, v in FIRST_SEARCH_WEIGHTS.items() if k in e and not math.isclose(e[k], v)]
     if e.get("reward_outlier_sigma", 0.0):
         diff.append(f"outlier clip {e['reward_outlier_sigma']:g} std")
+    if e.get("intrinsic_cap", 0.0):
+        diff.append(f"bonus cap {e['intrinsic_cap']:g} x task")
     return "first search" if not diff else ", ".join(diff)
 
 

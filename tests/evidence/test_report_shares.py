@@ -50,3 +50,5 @@ def test_weights_label_names_what_differs_from_the_first_search():
                         lambda_S=0.015, reward_outlier_sigma=5.0)}
     assert weights_label(cfg) == "beta_max=0.01, eta_icm=0.016, eta_rnd=0.016, eta_cnt=0.004, outlier clip 5 std"
     assert weights_label({"ecim": None}) == "—"
+    capped = {"ecim": dict(cfg["ecim"], intrinsic_cap=1.0)}
+    assert weights_label(capped).endswith("outlier clip 5 std, bonus cap 1 x task")
