@@ -228,6 +228,9 @@ def cmd_table(args) -> int:
                      f"{_fmt(r['beta_ratio'], '{:.2f}')} |")
     lines += ["", "Final reward by seed: " + "; ".join(
         f"{r['point']} " + ", ".join(f"{x:.2f}" for x in r["rewards"]) for r in list(rows.values())), ""]
+    if any(not n.endswith(f"_cap{CAP:g}") for n in rows):
+        lines += ["Points without `_cap1` ran with no cap on the bonus, before the protocol's third amendment; "
+                  "they belong to no stage.", ""]
     for i, (pts, w, why) in enumerate(stages(rows), 1):
         lines.append(f"* stage {i}: {'winner ' + w.name if w else 'open'} ({why})")
     full = [r for r in rows.values() if r["seeds"] == len(SEEDS)]
