@@ -336,9 +336,11 @@ commands (no heading command, resampled every 4 s, yaw rate +-1.5 rad/s) and foo
 128-64-32 network is the evidence set's for every terrain; the height scan stays in the observation (constant on
 flat: one observation layout for every terrain); PAPER_NOTES.md, "The plant"."""
 
-FIRST_SEARCH = ("ecim.reward_outlier_sigma=0",)
+FIRST_SEARCH = ("ecim.beta_max=0.005", "ecim.eta_icm=0.002", "ecim.eta_rnd=0.002", "ecim.eta_cnt=0.0005",
+                "ecim.lambda_T=0.003", "ecim.lambda_S=0.015", "ecim.reward_outlier_sigma=0", "ecim.intrinsic_cap=0")
 """`--set` settings that keep the evidence set's runs what they were: ECIM with the weights of the first grid
-search (200 iterations on flat ground, one seed a point, on the plant before) and Burda's plain normaliser."""
+search (200 iterations on flat ground, one seed a point, on the plant before), Burda's plain normaliser and no
+cap on the bonus, written out so that they stay when ECIMConfig's defaults change."""
 
 EVAL_OFF = dict(curriculum=False, add_noise=False, push_robots=False, randomize_friction=False,
                 randomize_base_mass=False, randomize_reset=False)
