@@ -118,8 +118,17 @@ def point_row(root: Path, name: str, variant: str = "ecim") -> dict | None:
     for k in ("int_ext_ratio", "int_adv_var_share", "mcrf_grad_ratio", "beta_ratio"):
         row[k] = _mean_defined([mean_last(r, k) for r in runs])
     row["beta_ratio_first"] = _mean_defined([mean_last(r, "beta_ratio", first=True) for r in runs])
+    row["capped_iterations"] = _mean_defined([capped_iterations(r) for r in runs])
     row["no_task_reward"] = sum(no_task_reward(r) for r in runs)
     return row
+
+
+def capped_iterations(run) -> float:
+    """How many of a run's iterations had the bonus scaled down by the cap (int_scale < 1); NaN for a run
+    without the cap (no int_scale column)."""
+    k = run.col("int_scale")  # all NaN where the column is missing
+    k = k[np.isfinite(k)]
+    return float(np.sum(k < 1.0)) if k.size else math.nan
 
 
 NO_TASK_RETURN = 1e-3
@@ -218,14 +227,14 @@ def cmd_table(args) -> int:
     if other:
         other["point"] = "ppo_entropy0.01 (step 0, not kept)"
     lines = ["| point | seeds | final reward [95 % t] | pitch RMS | joint acc. RMS | torque RMS | int/ext | "
-             "int. adv. var. | MCRF grad. ratio | beta/c_PPO first, last 100 |", "|" + "---|" * 10]
+             "int. adv. var. | MCRF grad. ratio | beta/c_PPO first, last 100 | its. capped |", "|" + "---|" * 11]
     for r in [x for x in (ref, other) if x] + list(rows.values()):
         seeds = f"{r['seeds']}" + (f" ({r['no_task_reward']} with no task reward)" if r.get("no_task_reward") else "")
         lines.append(f"| {r['point']} | {seeds} | {r['reward']:.2f} [{_fmt(r['lo'], '{:.2f}')}, "
                      f"{_fmt(r['hi'], '{:.2f}')}] | {r['pitch_rms']:.4f} | {r['joint_acc_rms_si']:.1f} | "
                      f"{r['torque_rms_si']:.2f} | {_fmt(r['int_ext_ratio'])} | {_fmt(r['int_adv_var_share'])} | "
                      f"{_fmt(r['mcrf_grad_ratio'])} | {_fmt(r['beta_ratio_first'], '{:.2f}')}, "
-                     f"{_fmt(r['beta_ratio'], '{:.2f}')} |")
+                     f"{_fmt(r['beta_ratio'], '{:.2f}')} | {_fmt(r.get('capped_iterations'), '{:.0f}')} |")
     lines += ["", "Final reward by seed: " + "; ".join(
         f"{r['point']} " + ", ".join(f"{x:.2f}" for x in r["rewards"]) for r in list(rows.values())), ""]
     if any(not n.endswith(f"_cap{CAP:g}") for n in rows):

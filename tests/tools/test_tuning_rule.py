@@ -57,3 +57,9 @@ def test_no_task_reward_is_read_from_the_task_return_so_a_walking_ppo_run_is_not
     collapsed = _Run(mean_return=[2e-7] * 100, int_ext_ratio=[nan] * 100)
     assert not T.no_task_reward(walking_ppo)
     assert T.no_task_reward(collapsed)
+
+
+def test_capped_iterations_counts_the_iterations_whose_bonus_the_cap_scaled_down():
+    nan = float("nan")
+    assert T.capped_iterations(_Run(int_scale=[0.01, 0.5, 1.0, 1.0, 0.99])) == 3
+    assert T.capped_iterations(_Run(int_scale=[nan] * 4)) != T.capped_iterations(_Run(int_scale=[nan] * 4))
