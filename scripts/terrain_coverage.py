@@ -13,8 +13,12 @@ sum(n_t - 1) (a fixed-effect model's residual df, which assumes one variance for
 Satterthwaite's formula with unbiased estimates of the components' squares (each v_t^2 has expectation
 v_t^2 (1 + 2 / k_t) at k_t degrees of freedom, which biases Satterthwaite's df low);
 and, for the report's df, with PPO's mean held fixed in the resamples (the paired difference over
-PPO's mean, the other % estimator). Printed: the % of trials whose 95 % interval covers the true
-value (nominal 95 %) and, under the paper's effect, the % that exclude zero (the power).
+PPO's mean, the other % estimator); and Satterthwaite's df with jackknife variance components in place
+of the bootstrap's. Printed: the % of trials whose 95 % interval covers the true value (nominal 95 %)
+and, under the paper's effect, the % that exclude zero (the power). Then the same df rules in the ideal
+case: a linear statistic whose terrain components are exact normal-theory variance estimates
+(v_t chi^2_k / k, k = n_t - 1), with the runs' relative components v_t, so that what is left of a
+rule's error is its own.
 """
 import sys
 
@@ -30,6 +34,7 @@ root = sys.argv[1] if len(sys.argv) > 1 else "evidence"
 trials = int(sys.argv[2]) if len(sys.argv) > 2 else 1000
 a = A.analyse([r for r in load_runs(root) if r.finished])
 rng = np.random.default_rng(0)
+rng_ideal = np.random.default_rng(1)  # its own stream: the simulation's rows draw what they drew without it
 
 
 def fixed_denominator(ref):
@@ -38,6 +43,35 @@ def fixed_denominator(ref):
         d = np.stack([m[..., 0] - m[..., 1] for m in ms], axis=-1)
         return np.mean(100.0 * d / np.abs(ref), axis=-1)
     return stat
+
+
+def jackknife(groups, stat):
+    """(estimate, se, Satterthwaite df) with each terrain's variance component from the jackknife over
+    its seeds, (n - 1) / n sum (theta_(i) - mean)^2, instead of the bootstrap's."""
+    means = [g.mean(axis=1) for g in groups]
+    v = []
+    for j, g in enumerate(groups):
+        n = g.shape[1]
+        th = np.array([float(stat([np.delete(g, i, axis=1).mean(axis=1) if jj == j else m
+                                   for jj, m in enumerate(means)])) for i in range(n)])
+        v.append((n - 1) / n * np.sum((th - th.mean()) ** 2))
+    return float(stat(means)), float(np.sqrt(np.sum(v))), S.satterthwaite(v, [g.shape[1] - 1 for g in groups])
+
+
+def ideal(levels, trials):
+    """Coverage (%) of each df rule when terrain t's variance component is v_t chi^2_k / k exactly and
+    the statistic is linear (no bootstrap, no ratio): the rule's own error at these components."""
+    v = np.array([(se_ ** 2 + sp ** 2) / (n * m * m) for m, se_, sp, n in levels])
+    k = np.array([n - 1 for *_, n in levels], dtype=float)
+    vh = v * rng_ideal.chisquare(k, (trials, len(v))) / k
+    t = np.abs(rng_ideal.standard_normal(trials)) * np.sqrt(v.sum() / vh.sum(axis=1))
+    rules = {"Satterthwaite": vh.sum(1) ** 2 / (vh ** 2 / k).sum(1),
+             "sum(n_t - 1)": np.full(trials, k.sum()),
+             "Satterthwaite from unbiased squares": np.clip(vh.sum(1) ** 2 / (vh ** 2 / (k + 2)).sum(1) - 2,
+                                                            k.min(), k.sum()),
+             "Satterthwaite, true components": np.full(trials, v.sum() ** 2 / np.sum(v ** 2 / k))}
+    return {name: 100 * np.mean([S.t_cdf_two_sided(x, d) <= 0.95 for x, d in zip(t, df)])
+            for name, df in rules.items()}
 
 
 def one(levels, effect):
@@ -52,8 +86,11 @@ def one(levels, effect):
     v = np.array([S.bootstrap([g], A.stat_pct, "sim1", 2000)["se"] ** 2 for g in groups]) / len(groups) ** 2
     k = np.array(n, dtype=float) - 1
     unbiased = float(np.clip(v.sum() ** 2 / np.sum(v ** 2 / (k + 2)) - 2, k.min(), k.sum()))
+    est, se, df_j = jackknife(groups, A.stat_pct)
+    jack = dict(estimate=est, se=se, df=df_j)
     out = {}
     for name, df, r in (("n_min - 1", min(n) - 1, iv), ("Satterthwaite", iv["df"], iv),
+                        ("Satterthwaite, jackknife components", df_j, jack),
                         ("sum(n_t - 1)", sum(n) - len(n), iv),
                         ("Satterthwaite from unbiased squares", unbiased, iv), ("Satterthwaite, PPO's mean fixed",
                                                                  fixed["df"], fixed)):
@@ -65,6 +102,7 @@ def one(levels, effect):
 
 print(f"{trials} trials per row; terrains and seed pairs as in {root}'s finished runs\n")
 print("| metric | effect | df rule | covers the truth | excludes zero |\n|---|---|---|---|---|")
+ideals = []
 for key, label, pkey in A.TABLE2_ROWS[:4]:
     levels = []
     for t in PAPER_TERRAINS:
@@ -77,5 +115,10 @@ for key, label, pkey in A.TABLE2_ROWS[:4]:
             cover = 100 * np.mean([h[name][0] for h in hits])
             excl = 100 * np.mean([h[name][1] for h in hits])
             print(f"| {label[:-4]} | {effect:+.1f} % | {name} | {cover:.1f} % | {excl:.1f} % |")
+    ideals.append((label[:-4], ideal(levels, 5 * trials)))
 print(f"\n{len(levels)} terrains; 95 % intervals; a coverage's Monte Carlo se is about "
       f"{100 * np.sqrt(0.95 * 0.05 / trials):.1f} points")
+print(f"\nThe ideal case ({5 * trials} trials a metric):\n\n| metric | df rule | covers the truth |\n|---|---|---|")
+for label, cov in ideals:
+    for name, c in cov.items():
+        print(f"| {label} | {name} | {c:.1f} % |")
