@@ -58,14 +58,14 @@ What the paper leaves open and what we chose
   (Bellemare's + 0.01 would give 10 eta).  Rewards use the counts from before
   the rollout; `update` adds its states afterwards.
 * "The intrinsic reward is dynamically adjusted" (Sec. 3.3, no rule given):
-  with cap > 0 (`ECIMConfig.intrinsic_cap`), a rollout's three bonuses are
+  with cap > 0 (the config's `intrinsic_cap`), a rollout's three bonuses are
   scaled together by k = min(1, cap sum r / sum r_int), so that they never
   sum to more than cap times the task reward of the same rollout
   (`bonus_scale`).  The normalised bonuses have a fixed size while the task
   reward, clipped at 0 per step (legged_gym's only_positive_rewards), starts
-  near 0: without the cap, etas that give 5 % of the task's return late in
-  training give 60-300 times the task's in the first iterations, and the
-  policy learns to fall (PAPER_NOTES.md, "How much of ECIM acts").  With
+  near 0: without the cap, etas meant for 5 % of the task's return gave
+  130-160 times it over the first 50 iterations, and the policy learnt to
+  fall (in ecim_ref: PAPER_NOTES.md, "IMDEEM's dynamic adjustment").  With
   cap = 1 the etas set the share once the robot walks, and the bonus never
   outweighs the task.  cap = 0 (no adjustment) is the first search's.
 * Default eta (eta_icm = eta_rnd = 0.002, eta_cnt = 0.0005; the paper gives
