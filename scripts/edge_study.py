@@ -1,6 +1,7 @@
 """How often a trained policy, in training conditions, walks off the edge of the terrain's height field.
 
     python scripts/edge_study.py POLICY [POLICY ...] [--robots 512] [--seconds 20] [--seed 0] [--mean] [--nthread 2]
+                                 [--grid own|new]
 
 The terrain (`terrain.make_terrain`) is `num_rows` x `num_cols` tiles of 8 m inside a flat border
 (`EnvConfig.border`), each policy's own grid from its config.json: today's default is legged_gym's, 10 x 20
@@ -21,7 +22,9 @@ row i mod num_rows; the env gives columns), and counts:
 - robot-steps spent off it (samples a training iteration would have learned from);
 - the robots that left, by the row they stood on and the side they left by.
 
-The rollout is deterministic from --seed on one machine. Not part of the paper.
+--grid new puts a policy trained on the grid before on today's (legged_gym's 10 x 20 tiles inside 25 m), so
+that a policy that walks far can show whether the border covers it. The rollout is deterministic from --seed
+on one machine. Not part of the paper.
 """
 from __future__ import annotations
 
@@ -52,13 +55,25 @@ def side(xyz, extent) -> np.ndarray:
     return np.where(over.max(axis=1) > 0, best, SIDES.index("below"))
 
 
-def study(policy_path, robots: int, seconds: float, seed: int, mean: bool, nthread: int) -> dict:
+def on_grid(cfgd: dict, grid: str) -> dict:
+    """The policy's config dict on `grid`: "own" (as trained) or "new" (today's default grid, legged_gym's, in
+    place of the one it recorded: the keys of config.PRE_GRID at EnvConfig's defaults)."""
+    if grid == "own":
+        return cfgd
+    from ecim_ref import config as C
+    from ecim_ref import settings as S
+    d = S.with_legacy_values(cfgd)
+    d["env"].update({k: getattr(C.EnvConfig(), k) for k in C.PRE_GRID})
+    return d
+
+
+def study(policy_path, robots: int, seconds: float, seed: int, mean: bool, nthread: int, grid: str = "own") -> dict:
     import torch
     from ecim_ref import settings as S
     from ecim_ref.env import AnymalEnv
     from ecim_ref.evaluate import load_policy
     ac, cfgd = load_policy(policy_path)
-    cfg = S.from_dict(cfgd)
+    cfg = S.from_dict(on_grid(cfgd, grid))
     env = AnymalEnv(cfg.terrain, robots, seed=seed, nthread=nthread, device="cpu", cfg=cfg.env)
     t = env.terrain
     nx, ny = t.heights.shape
@@ -104,6 +119,8 @@ def main(argv=None) -> int:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--mean", action="store_true", help="the policy's mean action instead of a sample")
     p.add_argument("--nthread", type=int, default=2)
+    p.add_argument("--grid", choices=("own", "new"), default="own",
+                   help="the grid the policy recorded (own), or today's default, legged_gym's (new)")
     a = p.parse_args(argv)
     for path in a.policy:
         if not path.is_file():
@@ -111,7 +128,7 @@ def main(argv=None) -> int:
     if a.robots < 1:
         p.error(f"--robots must be at least 1, got {a.robots}")
     for path in a.policy:
-        report(path, study(path, a.robots, a.seconds, a.seed, a.mean, a.nthread), a)
+        report(path, study(path, a.robots, a.seconds, a.seed, a.mean, a.nthread, a.grid), a)
     return 0
 
 
@@ -119,7 +136,8 @@ def report(path, r: dict, a) -> None:
     """Print one policy's counts."""
     x0, x1, y0, y1 = r["extent"]
     n_ep = max(r["episodes"], 1)
-    print(f"{path}: {r['robots']} robots x {r['steps']} steps ({a.seconds:g} s), training conditions, "
+    print(f"{path}{' on the new grid' if a.grid == 'new' else ''}: {r['robots']} robots x {r['steps']} steps "
+          f"({a.seconds:g} s), training conditions, "
           f"{'mean' if a.mean else 'sampled'} actions, seed {a.seed}; height field x {x0:g}..{x1:g} m, y {y0:g}..{y1:g} m")
     print(f"episodes ended: {r['episodes']}; after leaving the height field: {r['left']} ({100 * r['left'] / n_ep:.1f} %: "
           f"by time-out {r['left_timeout']}, by instability or base contact {r['left_other']}); "

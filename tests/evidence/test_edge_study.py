@@ -40,3 +40,14 @@ def test_every_policy_is_checked_before_any_is_studied(tmp_path, capsys, monkeyp
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "POLICY" in err[0] and "missing.pt" in err[0]
     assert studied == []
+
+
+def test_the_new_grid_replaces_only_the_grid_a_policy_recorded():
+    from ecim_ref import config as C
+    es = _load()
+    old = {"terrain": "rough", "env": {"num_rows": 10, "push_robots": True}}  # written before the grid: no border
+    new = es.on_grid(old, "new")["env"]
+    assert {k: new[k] for k in C.PRE_GRID} == {k: getattr(C.EnvConfig(), k) for k in C.PRE_GRID}
+    assert new["push_robots"] is True and new["num_rows"] == 10
+    assert "border" not in old["env"]  # the policy's own dict is left alone
+    assert es.on_grid(old, "own") is old
