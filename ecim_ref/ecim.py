@@ -173,9 +173,9 @@ class Objective:
         with torch.no_grad():
             r = self.imdeem.rewards(s, storage.actions, s_next, storage.dones)
         if self.cfg.intrinsic_cap > 0:  # "the intrinsic reward is dynamically adjusted" (Sec. 3.3)
-            k = bonus_scale(storage.rewards, r["r_icm"] + r["r_rnd"] + r["r_cnt"], self.cfg.intrinsic_cap)
-            r = {name: k * v for name, v in r.items()}
-            logs["int_scale"] = k
+            scale = bonus_scale(storage.rewards, r["r_icm"] + r["r_rnd"] + r["r_cnt"], self.cfg.intrinsic_cap)
+            r = {name: scale * v for name, v in r.items()}
+            logs["int_scale"] = scale
         storage.rewards = combined_reward(storage.rewards, r["r_icm"], r["r_rnd"], r["r_cnt"])  # eq. (15)
         for k in ("r_icm", "r_rnd", "r_cnt"):
             if k in r:

@@ -45,8 +45,8 @@ STAGE1_BETA, STAGE1_LAMBDA = 1.5, 1.0
 coefficient at which PPO's seed 1 collapsed, collapsed ECIM's seed 1 too; docs/tuning_protocol.md)."""
 CAP = 1.0
 """Every stage's ecim.intrinsic_cap: a rollout's bonuses never sum to more than its task reward (the protocol's
-third amendment: without a cap, m = 8 gave 60-300 times the task's reward in the first iterations and its
-seeds learned to fall)."""
+third amendment: without a cap, m = 8 gave 129 and 159 times the task's reward, the medians over iterations 1-50
+of seeds 1 and 2, and both learned to fall)."""
 FLOORS = dict(int_ext_ratio=0.05, mcrf_grad_ratio=0.10)
 """The shares an active point reaches (means over the last 100 iterations and the seeds); and beta_max > c_PPO."""
 LAST = 100
@@ -81,20 +81,19 @@ class Point:
                 "ecim.reward_outlier_sigma=5", *cap]
 
 
-def mean_last(run, key: str, first: bool = False) -> float:
-    v = run.col(key)
-    v = v[:LAST] if first else v[-LAST:]
-    v = v[np.isfinite(v)]
-    return float(v.mean()) if v.size else math.nan
-
-
 def _mean_defined(values) -> float:
-    """The mean over the seeds where a share is defined: a run whose task reward is 0 over its last 100
-    iterations (a collapse: every step's reward clipped at 0) has no int_ext_ratio, and it is left out of
+    """The mean of the finite values (NaN if none). Over the seeds: a run whose task reward is 0 over its last
+    100 iterations (a collapse: every step's reward clipped at 0) has no int_ext_ratio, and it is left out of
     the point's share, not made the point's (its final reward stays in the point's score)."""
     v = np.array(values, dtype=float)
     v = v[np.isfinite(v)]
     return float(v.mean()) if v.size else math.nan
+
+
+def mean_last(run, key: str, first: bool = False) -> float:
+    """The mean of a metrics.csv column over the run's last LAST iterations (its first LAST with `first`)."""
+    v = run.col(key)
+    return _mean_defined(v[:LAST] if first else v[-LAST:])
 
 
 def point_row(root: Path, name: str, variant: str = "ecim") -> dict | None:
