@@ -14,7 +14,10 @@ Satterthwaite's formula with unbiased estimates of the components' squares (each
 v_t^2 (1 + 2 / k_t) at k_t degrees of freedom, which biases Satterthwaite's df low);
 and, for the report's df, with PPO's mean held fixed in the resamples (the paired difference over
 PPO's mean, the other % estimator); and Satterthwaite's df with jackknife variance components in place
-of the bootstrap's. Printed: the % of trials whose 95 % interval covers the true value (nominal 95 %)
+of the bootstrap's; and Satterthwaite's components with a parametric-bootstrap quantile in place of
+t_df (the quantile of |Z| / sqrt(sum_t v_t chi^2_k / k / sum_t v_t) when the estimated components are
+taken as the truth: Krishnamoorthy, Lu and Mathew's parametric bootstrap for unequal variances,
+Comput. Stat. Data Anal. 2007). Printed: the % of trials whose 95 % interval covers the true value (nominal 95 %)
 and, under the paper's effect, the % that exclude zero (the power). Then the same df rules in the ideal
 case: a linear statistic whose terrain components are exact normal-theory variance estimates
 (v_t chi^2_k / k, k = n_t - 1), with the runs' relative components v_t, so that what is left of a
@@ -35,6 +38,14 @@ trials = int(sys.argv[2]) if len(sys.argv) > 2 else 1000
 a = A.analyse([r for r in load_runs(root) if r.finished])
 rng = np.random.default_rng(0)
 rng_ideal = np.random.default_rng(1)  # its own stream: the simulation's rows draw what they drew without it
+rng_pb = np.random.default_rng(2)  # the parametric bootstrap's, likewise
+PB_DRAWS = 4000
+
+
+def pb_quantile(v, k, level=0.95):
+    """The level quantile of |Z| sqrt(sum v / sum v chi^2_k / k), the components v taken as the truth."""
+    vs = v * rng_pb.chisquare(k, (PB_DRAWS, len(v))) / k
+    return float(np.quantile(np.abs(rng_pb.standard_normal(PB_DRAWS)) * np.sqrt(v.sum() / vs.sum(axis=1)), level))
 
 
 def fixed_denominator(ref):
@@ -70,8 +81,10 @@ def ideal(levels, trials):
              "Satterthwaite from unbiased squares": np.clip(vh.sum(1) ** 2 / (vh ** 2 / (k + 2)).sum(1) - 2,
                                                             k.min(), k.sum()),
              "Satterthwaite, true components": np.full(trials, v.sum() ** 2 / np.sum(v ** 2 / k))}
-    return {name: 100 * np.mean([S.t_cdf_two_sided(x, d) <= 0.95 for x, d in zip(t, df)])
-            for name, df in rules.items()}
+    out = {name: 100 * np.mean([S.t_cdf_two_sided(x, d) <= 0.95 for x, d in zip(t, df)])
+           for name, df in rules.items()}
+    out["parametric bootstrap"] = 100 * np.mean([x <= pb_quantile(w, k) for x, w in zip(t, vh)])
+    return out
 
 
 def one(levels, effect):
@@ -86,6 +99,7 @@ def one(levels, effect):
     v = np.array([S.bootstrap([g], A.stat_pct, "sim1", 2000)["se"] ** 2 for g in groups]) / len(groups) ** 2
     k = np.array(n, dtype=float) - 1
     unbiased = float(np.clip(v.sum() ** 2 / np.sum(v ** 2 / (k + 2)) - 2, k.min(), k.sum()))
+    pb_half = pb_quantile(v, k) * np.sqrt(v.sum())
     est, se, df_j = jackknife(groups, A.stat_pct)
     jack = dict(estimate=est, se=se, df=df_j)
     out = {}
@@ -97,6 +111,8 @@ def one(levels, effect):
         half = S.t_quantile(df) * r["se"]
         lo, hi = r["estimate"] - half, r["estimate"] + half
         out[name] = (lo <= effect <= hi, lo > 0 or hi < 0)
+    lo, hi = iv["estimate"] - pb_half, iv["estimate"] + pb_half
+    out["Satterthwaite's components, parametric-bootstrap quantile"] = (lo <= effect <= hi, lo > 0 or hi < 0)
     return out
 
 
