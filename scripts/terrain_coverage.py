@@ -14,7 +14,7 @@ Satterthwaite's formula with unbiased estimates of the components' squares (each
 v_t^2 (1 + 2 / k_t) at k_t degrees of freedom, which biases Satterthwaite's df low);
 and, for the report's df, with PPO's mean held fixed in the resamples (the paired difference over
 PPO's mean, the other % estimator); and Satterthwaite's df with jackknife variance components in place
-of the bootstrap's; and Satterthwaite's components with a parametric-bootstrap quantile in place of
+of the bootstrap's, and with the delta method's (Cochran's ratio-estimator variance, no resampling); and Satterthwaite's components with a parametric-bootstrap quantile in place of
 t_df (the quantile of |Z| / sqrt(sum_t v_t chi^2_k / k / sum_t v_t) when the estimated components are
 taken as the truth: Krishnamoorthy, Lu and Mathew's parametric bootstrap for unequal variances,
 Comput. Stat. Data Anal. 2007). Printed: the % of trials whose 95 % interval covers the true value (nominal 95 %)
@@ -69,6 +69,19 @@ def jackknife(groups, stat):
     return float(stat(means)), float(np.sqrt(np.sum(v))), S.satterthwaite(v, [g.shape[1] - 1 for g in groups])
 
 
+def linearised(groups):
+    """(estimate, se, Satterthwaite df) with each terrain's component the delta method's (Cochran's
+    ratio-estimator variance): var(100 (E_s - R P_s) / |P-bar|) / n over its seeds, R = E-bar / P-bar,
+    divided by the number of terrains squared; no resampling, so no resample's extreme ratio in it."""
+    v, k = [], []
+    for g in groups:
+        e, p = g[0], g[1]
+        z = 100.0 * (e - e.mean() / p.mean() * p) / abs(p.mean())
+        v.append(np.var(z, ddof=1) / len(z) / len(groups) ** 2)
+        k.append(len(z) - 1)
+    return float(A.stat_pct([g.mean(axis=1) for g in groups])), float(np.sqrt(np.sum(v))), S.satterthwaite(v, k)
+
+
 def ideal(levels, trials):
     """Coverage (%) of each df rule when terrain t's variance component is v_t chi^2_k / k exactly and
     the statistic is linear (no bootstrap, no ratio): the rule's own error at these components."""
@@ -102,9 +115,12 @@ def one(levels, effect):
     pb_half = pb_quantile(v, k) * np.sqrt(v.sum())
     est, se, df_j = jackknife(groups, A.stat_pct)
     jack = dict(estimate=est, se=se, df=df_j)
+    est, se, df_l = linearised(groups)
+    lin = dict(estimate=est, se=se, df=df_l)
     out = {}
     for name, df, r in (("n_min - 1", min(n) - 1, iv), ("Satterthwaite", iv["df"], iv),
                         ("Satterthwaite, jackknife components", df_j, jack),
+                        ("Satterthwaite, delta-method components", df_l, lin),
                         ("sum(n_t - 1)", sum(n) - len(n), iv),
                         ("Satterthwaite from unbiased squares", unbiased, iv), ("Satterthwaite, PPO's mean fixed",
                                                                  fixed["df"], fixed)):
